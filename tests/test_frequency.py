@@ -278,3 +278,39 @@ def test_psd_needs_a_structure():
     sc = parse_scenario(text, name="bare", source="bare.toml")
     with pytest.raises(InputError, match=r"no \[structure\] section"):
         run(None, sc)
+
+
+@pytest.mark.parametrize("kind", ["von_karman", "dryden"])
+@pytest.mark.parametrize("omega_max", [0.5, 5.0, 80.0])
+def test_spectrum_tail_variance_completes_the_gust_variance(kind, omega_max):
+    """∫_0^ω_max Φ dω (fine quadrature) + the tail beyond ω_max = σ_w² (one-sided spectra)."""
+    from scipy.integrate import quad
+
+    from machgust.frequency import spectrum_tail_variance
+    from machgust.spectra import turbulence_psd
+
+    sigma, scale, u = 1.7, 762.0, 797.0
+
+    def phi(w):
+        return turbulence_psd(kind, w, sigma, scale, u)
+
+    head = quad(lambda w: float(phi(np.array([w]))[0]), 0.0, omega_max, limit=400, epsrel=1e-11)[0]
+    assert head + spectrum_tail_variance(phi, omega_max) == pytest.approx(sigma**2, rel=2e-4)
+
+
+def test_truncation_estimate_holds_the_last_frf_value():
+    from machgust.frequency import truncation_estimate
+
+    h_last = np.array([2.0, 0.0, 1.0j])
+    var = np.array([4.0, 1.0, 0.0])
+    est = truncation_estimate(h_last, var, tail_variance=0.5)
+    # missing variance |H|² · 0.5 = 2 on 4 → rms ×√1.5; nothing missing → 0; zero variance → 0
+    np.testing.assert_allclose(est, [np.sqrt(1.5) - 1.0, 0.0, 0.0], rtol=1e-14)
+
+
+def test_spectrum_tail_variance_rejects_bad_omega():
+    from machgust.errors import InputError
+    from machgust.frequency import spectrum_tail_variance
+
+    with pytest.raises(InputError, match="omega_max"):
+        spectrum_tail_variance(lambda w: 1.0 / (1.0 + w**2), 0.0)

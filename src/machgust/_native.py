@@ -77,23 +77,22 @@ def backend() -> str:
     return "c" if _load() is not None else "numpy"
 
 
-def lti_outputs(a: np.ndarray, b: np.ndarray, c: np.ndarray, u: np.ndarray, du: np.ndarray,
+def lti_outputs(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray, u: np.ndarray,
                 x: np.ndarray) -> np.ndarray | None:
-    """Return y (n, n_y) of y[k] = C x + du[k], x ← A x + B u[k] without storing the states,
+    """Return y (n, n_y) of y[k] = C x + D u[k], x ← A x + B u[k] without storing the states,
     updating ``x`` in place to x[n]; None when the compiled loop is unavailable."""
     lib = _load()
     if lib is None:
         return None
     n, nu = u.shape
     nx, ny = a.shape[0], c.shape[0]
-    at, bt, ct = (np.ascontiguousarray(m.T) for m in (a, b, c))
+    at, bt, ct, dtr = (np.ascontiguousarray(m.T, dtype=float) for m in (a, b, c, d))
     u = np.ascontiguousarray(u, dtype=float)
-    du = np.ascontiguousarray(du, dtype=float)
     y = np.empty((n, ny))
     work = np.empty(nx)
     dp = ctypes.POINTER(ctypes.c_double)
     lib.mg_lti_y(n, nx, nu, ny, at.ctypes.data_as(dp), bt.ctypes.data_as(dp), ct.ctypes.data_as(dp),
-                 u.ctypes.data_as(dp), du.ctypes.data_as(dp), y.ctypes.data_as(dp), x.ctypes.data_as(dp),
+                 dtr.ctypes.data_as(dp), u.ctypes.data_as(dp), y.ctypes.data_as(dp), x.ctypes.data_as(dp),
                  work.ctypes.data_as(dp))
     return y
 

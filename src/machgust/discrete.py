@@ -114,8 +114,10 @@ class DiscreteModel:
 
 
 class Stepper:
-    """Step a :class:`DiscreteModel` one sample at a time, or run whole records (same arithmetic
-    order is not promised between the two paths; each path alone is deterministic)."""
+    """Step a :class:`DiscreteModel` one sample at a time, or run whole records.
+
+    With the compiled library the two paths (and :func:`machgust._native.compiled_stepper`) give the
+    same bits; the numpy fallback of ``step`` rounds differently from ``run``."""
 
     def __init__(self, model: DiscreteModel):
         self.model = model
@@ -173,19 +175,19 @@ def simulate_lti(a, b, c, d, u, x0):
     """Return (y (n, n_y), x[n]) of x[k+1] = A x + B u, y = C x + D u from x0, for inputs u (n, n_u).
 
     Runs in a small C loop compiled with gcc on first use (:mod:`machgust._native`; the states are
-    not stored, only the outputs), else in numpy step by step. The same machine and backend always
-    give the same bits (replay relies on it).
+    not stored, only the outputs) with the arithmetic of the compiled :class:`Stepper` step and of the
+    exported FMU, so the three give the same bits; else in numpy step by step. The same machine and
+    backend always give the same bits (replay relies on it).
     """
     from ._native import lti_outputs
 
     u = np.asarray(u, float)
     n = u.shape[0]
     x = np.ascontiguousarray(np.asarray(x0, float)).copy()
-    du = u @ d.T
-    y = lti_outputs(np.ascontiguousarray(a), np.ascontiguousarray(b), np.ascontiguousarray(c), u, du, x)
+    y = lti_outputs(a, b, c, d, u, x)
     if y is not None:
         return y, x
-    bu = u @ b.T
+    bu, du = u @ b.T, u @ d.T
     xs = np.empty((n, a.shape[0]))
     for k in range(n):
         xs[k] = x

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -397,3 +397,32 @@ def probability_ellipse(sigma_x: float, sigma_y: float, rho: float, level: float
     t = np.linspace(0.0, 2.0 * math.pi, n)
     s = math.sqrt(max(1.0 - rho * rho, 0.0))
     return level * np.column_stack([sigma_x * np.cos(t), sigma_y * (rho * np.cos(t) + s * np.sin(t))])
+
+
+def spectrum_tail_variance(phi: Callable[[np.ndarray], np.ndarray], omega_max: float) -> float:
+    """Return ∫_{ω_max}^∞ Φ(ω) dω [unit²] of a one-sided PSD ``phi`` (a callable of ω [rad/s]).
+
+    Trapezoidal on a geometric grid to 10⁴·ω_max, then the analytic tail of the power law
+    Φ ∝ ω^(−p) fitted to the last two points (p = 5/3 for von Kármán, 2 for Dryden).
+    """
+    if not (math.isfinite(omega_max) and omega_max > 0):
+        raise InputError(f"omega_max: {omega_max!r} must be finite and > 0")
+    w = np.geomspace(omega_max, 1e4 * omega_max, 2001)
+    f = np.asarray(phi(w), dtype=float)
+    p = -math.log(f[-1] / f[-2]) / math.log(w[-1] / w[-2]) if f[-1] > 0 and f[-2] > 0 else math.inf
+    tail = f[-1] * w[-1] / (p - 1.0) if p > 1.0 else math.inf
+    return float(trapezoid_weights(w) @ f + tail)
+
+
+def truncation_estimate(h_last: np.ndarray, variance: np.ndarray, tail_variance: float) -> np.ndarray:
+    """Return each output's estimated relative rms increase from the spectrum beyond the grid.
+
+    The FRF magnitude is held at its value at the grid's last frequency (``h_last``, complex (n_out,)),
+    so the missing variance is |H(ω_max)|² ∫_{ω_max}^∞ Φ_w dω; float (n_out,), 0 = nothing missing.
+    Exact for outputs whose FRF is flat beyond ω_max (direct gust feed-through); an upper-bound-like
+    guess for outputs that roll off.
+    """
+    var = np.asarray(variance, dtype=float)
+    missing = np.abs(np.asarray(h_last)) ** 2 * tail_variance
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(var > 0, np.sqrt(1.0 + missing / var) - 1.0, 0.0)

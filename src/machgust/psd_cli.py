@@ -9,10 +9,13 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import logging
 import math
 import time
 from dataclasses import dataclass, replace
 from typing import Any
+
+import numpy as np
 
 from .errors import InputError
 from .frequency import (
@@ -27,10 +30,16 @@ from .frequency import (
     modal_frf,
     require_stable,
     response_statistics,
+    spectrum_tail_variance,
+    truncation_estimate,
 )
 from .loads import OutputSet, build_outputs, output_frf
 from .spectra import SPECTRUM_KINDS, turbulence_psd
 from .turbulence_section import TurbulenceSpec
+
+log = logging.getLogger(__name__)
+
+TRUNCATION_WARN = 0.05  # warn when the spectrum beyond the GAF table may add more than this to an rms
 
 
 @dataclass(frozen=True)
@@ -43,6 +52,9 @@ class PsdAnalysis:
     system, outputs : the modal equations and output maps; ``roots`` the p-k roots.
     stats : PSD statistics of all outputs; ``correlation_pairs`` the load pairs reported.
     timing_s : wall-clock seconds of the stages (``gaf``, ``roots``, ``frf_psd``).
+    tail_variance : ∫ Φ_w dω beyond the frequency grid [m²/s²] (the GAF table's k range ends there).
+    truncation : float (n_out,) — each output's estimated relative rms increase from that part of the
+        spectrum (:func:`machgust.frequency.truncation_estimate`).
     """
 
     turbulence: TurbulenceSpec
@@ -53,6 +65,8 @@ class PsdAnalysis:
     stats: ResponseStats
     correlation_pairs: tuple[tuple[str, str], ...]
     timing_s: dict[str, float]
+    tail_variance: float
+    truncation: np.ndarray
 
 
 def analyse_psd(scenario, *, interference: bool | None = None, spectrum: str | None = None,
@@ -97,13 +111,20 @@ def analyse_psd(scenario, *, interference: bool | None = None, spectrum: str | N
     h_y = output_frf(system, outputs, omega, modal_frf(system, omega))
     phi_w = turbulence_psd(turb.spectrum, omega, turb.sigma_w_mps, turb.scale_m, fl.velocity_mps)
     stats = response_statistics(h_y, omega, phi_w, turb.sigma_w_mps, outputs.names, outputs.units)
+    tail = spectrum_tail_variance(
+        lambda w: turbulence_psd(turb.spectrum, w, turb.sigma_w_mps, turb.scale_m, fl.velocity_mps), omega[-1])
+    truncation = truncation_estimate(h_y[-1], stats.rms**2, tail)
+    for name, t in zip(outputs.names, truncation, strict=True):
+        if t > TRUNCATION_WARN:
+            log.warning("%s: the spectrum beyond %.3g Hz (the end of the GAF table) may add about %.0f %% to the rms; "
+                        "the psd rms leaves it out", name, omega[-1] / (2 * math.pi), 100 * t)
     t3 = time.perf_counter()
     pairs = []
     for st in model.stations:
         loads = [n for n in outputs.names if n.startswith(st.name + "_")]
         pairs += list(itertools.combinations(loads, 2))
     return PsdAnalysis(turb, setup.interference, system, outputs, roots, stats, tuple(pairs),
-                       {"gaf": t1 - t0, "roots_outputs": t2 - t1, "frf_psd": t3 - t2})
+                       {"gaf": t1 - t0, "roots_outputs": t2 - t1, "frf_psd": t3 - t2}, tail, truncation)
 
 
 def add_psd_arguments(p: argparse.ArgumentParser) -> None:
@@ -141,8 +162,10 @@ def psd_result(a: PsdAnalysis) -> dict[str, Any]:
         "modes": [{"name": r.name, "freq_hz": r.freq_hz, "damping_ratio": r.damping_ratio} for r in a.roots],
         "stable": all(r.stable for r in a.roots),
         "frequency_grid_hz": [float(s.omega[0] / (2 * math.pi)), float(s.omega[-1] / (2 * math.pi)), int(s.omega.size)],
-        "outputs": {n: {"unit": u, "rms": float(s.rms[i]), "A_bar": float(s.a_bar[i]), "N0_hz": _finite(s.n0_hz[i])}
+        "outputs": {n: {"unit": u, "rms": float(s.rms[i]), "A_bar": float(s.a_bar[i]), "N0_hz": _finite(s.n0_hz[i]),
+                        "rms_tail_rel": float(a.truncation[i])}
                     for i, (n, u) in enumerate(zip(s.names, s.units, strict=True))},
+        "gust_variance_beyond_grid": a.tail_variance / a.turbulence.sigma_w_mps**2,
         "correlations": {f"{x}|{y}": s.rho(x, y) for x, y in a.correlation_pairs},
         "timing_s": a.timing_s,
     }
