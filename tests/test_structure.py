@@ -3,20 +3,26 @@
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.linalg
 from numpy.testing import assert_allclose, assert_array_equal
 
 from machgust import beam
 from machgust.errors import InputError, ModelError, ScenarioError
+from machgust.scenario import load_scenario, parse_scenario
 from machgust.schema import Table
 from machgust.structure import (
     ModalModel,
+    _structural_panels,
     build_modal_model,
     read_modal_npz,
+    scenario_modal_model,
     structure_from_table,
     write_modal_npz,
 )
@@ -354,3 +360,141 @@ def test_lifting_component_without_beam_properties():
 def test_bad_points_for_shapes(sst):
     with pytest.raises(InputError, match="points"):
         sst[0].shapes(np.array([[np.nan, 1.0]]))
+
+
+# Concorde-like ogee planform (scenarios/concorde_m20.toml): strake chord 29 m on an axis swept 66°.
+CONCORDE = Path(__file__).resolve().parents[1] / "scenarios" / "concorde_m20.toml"
+# The [structure] the scenario had when it failed to build (issue 8): two mass points per section.
+CONCORDE_FAILED_STRUCTURE = """[structure]
+n_flexible_modes = 4
+[structure.fuselage]
+xi = [0.0, 0.1, 0.3, 0.7, 0.9, 1.0]
+mass_per_length_kg_m = [400.0, 1200.0, 1600.0, 1600.0, 900.0, 300.0]
+mass_kg = 80000.0
+ei_nm2 = [1.5e9, 6.0e9, 1.2e10, 1.2e10, 4.0e9, 8.0e8]
+[[structure.beams]]
+component = "wing"
+eta = [0.0, 0.5, 1.0]
+mass_per_length_kg_m = [3000.0, 1700.0, 300.0]
+mass_kg = 45000.0
+ei_nm2 = [3.0e10, 6.0e9, 4.0e8]
+gj_nm2 = [3.0e10, 6.0e9, 4.0e8]
+elastic_axis_fraction = 0.45
+cg_fraction = 0.5
+gyration_fraction = 0.2
+[[structure.masses]]
+name = "engine_inboard"
+mass_kg = 3200.0
+component = "wing"
+eta = 0.35
+chord_fraction = 0.9
+[[structure.masses]]
+name = "engine_outboard"
+mass_kg = 3200.0
+component = "wing"
+eta = 0.45
+chord_fraction = 0.9
+[[structure.stations]]
+name = "pivot"
+component = "wing"
+eta = 0.0
+"""
+
+
+def concorde_with(structure: str) -> object:
+    text = CONCORDE.read_text()
+    return parse_scenario(text[: text.index("[structure]")] + structure, "concorde", str(CONCORDE))
+
+
+@pytest.fixture(scope="module")
+def concorde():
+    return scenario_modal_model(load_scenario(CONCORDE))
+
+
+def test_concorde_mass_matrix_is_positive_definite_with_rigid_modes_at_zero():
+    s = load_scenario(CONCORDE)
+    spec, surfaces = s.structure, _structural_panels(s.structure, s.surfaces)
+    fe = beam.assemble(spec.fuselage, spec.beams, [], surfaces, beam_elements=spec.beam_elements)
+    assert spec.beam_elements == 16 and spec.beams[0].chordwise_mass_points == 4
+    assert np.linalg.eigvalsh(fe.M)[0] > 0.0
+    np.linalg.cholesky(fe.M)
+    # Free-free: plunge and pitch are zero-energy motions of K; the first flexible eigenvalue is not.
+    lam = scipy.linalg.eigh(fe.K, fe.M, eigvals_only=True, subset_by_index=[0, 2])
+    f = np.sqrt(np.abs(lam)) / (2 * math.pi)
+    assert f[0] < 1e-3 and f[1] < 1e-3 and f[2] > 1.0
+    rigid = fe.rigid_dofs(40.0, s.reference.b_ref_m)
+    assert np.max(abs(fe.K @ rigid)) < 1e-9 * np.max(abs(fe.K))
+
+
+def test_concorde_mass_cg_and_first_flexible_modes_are_plausible(concorde):
+    m = concorde
+    assert 130e3 <= m.mass_kg <= 150e3  # mid supersonic cruise (MTOW 185 t)
+    # c.g. at M 2: 53.5 % (no fuel transfer) .. 59 % of the root chord (29 m from x = 26 m).
+    assert 26.0 + 0.535 * 29.0 <= m.x_cg_m <= 26.0 + 0.59 * 29.0
+    assert_array_equal(m.freq_hz[:2], [0.0, 0.0])
+    comp = np.array(m.node_component)
+    tip = np.argmax(m.node_xy[:, 1])
+    ke = m.node_mass * m.node_phi[2:] ** 2
+    fus_share = ke[:, comp == "fuselage"].sum(1) / ke.sum(1)
+    wing_mode = 2 + int(np.argmax(abs(m.node_phi[2:, tip]) > 0.5))  # first mode moving the wing tip
+    fus_mode = 2 + int(np.argmax(fus_share > 0.5))  # first mode mostly in the fuselage
+    assert wing_mode != fus_mode
+    assert 2.0 <= m.freq_hz[wing_mode] <= 3.0
+    assert 2.0 <= m.freq_hz[fus_mode] <= 4.0
+    assert np.all(np.diff(m.freq_hz[2:]) > 0.0) and m.freq_hz[2] > 1.0
+
+
+@pytest.mark.parametrize("n_el", [8, 16, 32, 64])
+def test_concorde_structure_that_failed_builds_with_four_chordwise_mass_points(n_el):
+    # Before: two points per section put only the forward line of points on the strake's elements, so
+    # their bending and twist had no independent mass and M was singular from 16 elements on.
+    fixed = CONCORDE_FAILED_STRUCTURE.replace("gyration_fraction = 0.2\n",
+                                              "gyration_fraction = 0.2\nchordwise_mass_points = 4\n")
+    refined = fixed.replace("n_flexible_modes = 4\n", f"n_flexible_modes = 4\nbeam_elements = {n_el}\n")
+    model = scenario_modal_model(concorde_with(refined))
+    ref = scenario_modal_model(concorde_with(fixed))  # 16 elements
+    assert model.mass_kg == pytest.approx(182.8e3, rel=1e-12)
+    assert_allclose(model.freq_hz[2:4], ref.freq_hz[2:4], rtol=2e-3)  # converged under refinement
+
+
+def test_concorde_structure_that_failed_names_the_strake_node():
+    with pytest.raises(ModelError) as exc:
+        scenario_modal_model(concorde_with(CONCORDE_FAILED_STRUCTURE))
+    msg = str(exc.value)
+    assert "\n" not in msg
+    assert re.match(r"structure\.beams\[0\] \(component 'wing'\): the beam node at eta = [0-9.]+ "
+                    r"\(panel 'strake', x = [0-9.]+ m, y = [0-9.]+ m\): the mass matrix is not positive definite", msg)
+    assert "chordwise_mass_points = 4" in msg
+
+
+def test_chordwise_mass_points_keep_section_mass_static_moment_and_inertia():
+    table = tomllib.loads('preset = "sst"')
+    fe2 = _sst_fe(table)
+    table["beams"] = [{"component": "wing", "chordwise_mass_points": 4}]
+    fe4 = _sst_fe(table)
+    for fe in (fe2, fe4):
+        assert np.linalg.eigvalsh(fe.M)[0] > 0.0
+    wing2, wing4 = (np.array(fe.node_component) == "wing" for fe in (fe2, fe4))
+    m2, m4 = fe2.node_mass[wing2], fe4.node_mass[wing4]
+    x2, x4 = fe2.node_xy[wing2, 0], fe4.node_xy[wing4, 0]
+    # The same sections (points grouped per Gauss section): mass, first and second moments in x.
+    s2, s4 = m2.reshape(2, -1), m4.reshape(4, -1)
+    assert_allclose(s4.sum(0), s2.sum(0), rtol=1e-12)
+    assert_allclose((s4 * x4.reshape(4, -1)).sum(0), (s2 * x2.reshape(2, -1)).sum(0), rtol=1e-12)
+    assert_allclose((s4 * x4.reshape(4, -1) ** 2).sum(0), (s2 * x2.reshape(2, -1) ** 2).sum(0), rtol=1e-12)
+
+
+def _sst_fe(table: dict) -> beam.BeamFE:
+    spec = structure_from_table(Table(table, "structure"))
+    surfaces = _structural_panels(spec, SST)
+    fe = beam.assemble(spec.fuselage, spec.beams, [], surfaces, beam_elements=spec.beam_elements)
+    assert len(fe.chains) == 3  # fuselage, wing, tail
+    return fe
+
+
+def test_chordwise_mass_points_default_is_two():
+    spec = structure_from_table(Table(tomllib.loads('preset = "sst"'), "structure"))
+    assert all(b.chordwise_mass_points == 2 for b in spec.beams)
+    with pytest.raises(ScenarioError, match=r"structure.beams\[0\].chordwise_mass_points: 1 is not in"):
+        structure_from_table(Table(tomllib.loads('preset = "sst"\n[[beams]]\ncomponent = "wing"\n'
+                                                 'chordwise_mass_points = 1'), "structure"))

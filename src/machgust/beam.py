@@ -36,9 +36,21 @@ All mass is carried by point masses ("nodes"), so loads recovery by force summat
 generalized masses use the same numbers: M = 2·Rᵀ diag(m) R for the whole aircraft, R the rows mapping
 DOFs to the displacement of each point mass and m the starboard-half masses. Distributed mass is
 sampled at the three Gauss points of every element (exact for linear mass and quadratic mode products,
-close to a consistent mass matrix); a lifting section's mass is split into two points at chord
-fractions ``cg_fraction ± gyration_fraction`` of the streamwise chord, which gives the section its
-mass, static moment and pitch inertia. Fuselage points lie on y = 0 and carry half their mass.
+close to a consistent mass matrix); a lifting section's mass is split into ``chordwise_mass_points``
+equal points on the streamwise chord, at chord fractions ``cg_fraction + gyration_fraction·ζ_k`` with
+ζ_k evenly spaced, mean 0 and mean square 1 (2 points: ``cg_fraction ± gyration_fraction``), which gives
+the section its mass, static moment and pitch inertia. Fuselage points lie on y = 0 and carry half their
+mass.
+
+A point moves with the perpendicular section it lies on, not with the Gauss section whose mass it
+carries: on a swept axis a streamwise offset Δx moves it Δx·sin Λ along the axis. Near the root of a
+long-chord, highly swept panel (an ogee strake: chord 29 m, axis sweep 66°) the points aft of the axis
+land farther outboard than the first nodes, so those nodes receive only the points forward of the axis.
+With two points per section that is a single chordwise line, which cannot carry bending and twist
+separately (z = w − θ·d vanishes on it for w = θ·d): the mass matrix is singular as soon as the mesh puts
+a node there (Concorde-like planform at ``beam_elements`` = 16–48, the SST at 48 and 64). Four points per section
+put two lines forward of the axis (when ``elastic_axis_fraction`` ≥ cg − 0.45·gyration) and keep it
+positive definite under refinement; the default stays 2 so that existing models are unchanged.
 """
 
 from __future__ import annotations
@@ -133,7 +145,7 @@ class BeamSpec:
     of elastic axis [kg/m] (one side), bending stiffness EI about the axis normal and torsional stiffness
     GJ [N·m²], linear between stations. Chord fractions of the elastic axis, the section centre of mass
     and the radius of gyration about it; ``mass_kg`` [kg] scales one side's mass to that total; ``where``
-    names the entry in messages.
+    names the entry in messages; ``chordwise_mass_points`` per Gauss section (module docs, Mass).
     """
 
     component: str
@@ -146,6 +158,7 @@ class BeamSpec:
     gyration_fraction: float = 0.2
     mass_kg: float | None = None
     where: str = "structure.beams"
+    chordwise_mass_points: int = 2
 
 
 @dataclass(frozen=True)
@@ -299,7 +312,7 @@ class BeamFE:
     each DOF's node. Point masses: ``node_xy`` (n_nodes, 2) [m], ``node_mass`` (n_nodes,) [kg] (starboard
     half), ``node_rows`` (n_nodes, n_dof) mapping DOFs to their displacement, ``node_component``.
     ``chains``: fuselage first, then the lifting beams; ``panel_chain``: chain of each panel;
-    ``polygons``: panel corners (4, 2) [m].
+    ``polygons``: panel corners (4, 2) [m]; ``dof_where`` (n_dof,): the input key and node of each DOF.
     """
 
     K: np.ndarray
@@ -313,6 +326,7 @@ class BeamFE:
     chains: tuple[Chain, ...]
     panel_chain: tuple[int, ...]
     polygons: tuple[np.ndarray, ...]
+    dof_where: tuple[str, ...] = ()  # per DOF: the input and node it belongs to (error messages)
 
     def rows(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return rows mapping DOFs to z and ∂z/∂x at ``points`` (n, 2) [m], each ``float (n, n_dof)``.
@@ -452,10 +466,13 @@ def assemble(
     xf = _fuselage_nodes(x0, x1, fuselage_elements, [v[0, 0] for _, v, *_ in lifting])
     n_dof = 2 * len(xf) + sum(3 * (len(v) - 1) for _, v, *_ in lifting)
     kind, dof_x = np.zeros(n_dof, dtype=int), np.zeros(n_dof)
+    where = [""] * n_dof
     fmap = np.zeros((len(xf), 3, n_dof))
     for k, x in enumerate(xf):
         fmap[k, 0, 2 * k] = fmap[k, 1, 2 * k + 1] = 1.0
         kind[2 * k + 1], dof_x[2 * k : 2 * k + 2] = 1, x
+        where[2 * k] = where[2 * k + 1] = (
+            f"structure.fuselage: the fuselage node at x = {x:.4g} m (xi = {(x - x0) / (x1 - x0):.3g})")
     L_f = np.diff(xf)
     axis_f = np.tile([1.0, 0.0], (len(L_f), 1))
     f_chain = Chain("fuselage", np.stack([xf[:-1], 0 * L_f], 1), axis_f, L_f,
@@ -481,9 +498,14 @@ def assemble(
         root = int(np.argmin(abs(xf - verts[0, 0])))
         nmap[0] = fmap[root]
         nmap[0, 2] = 0.0  # ∂z/∂y = 0: symmetric root tied to the fuselage section
+        span = max(y_max - y_min, 1e-300)
         for k in range(1, n_el + 1):
             for j in range(3):
                 nmap[k, j, next_dof + j] = 1.0
+                where[next_dof + j] = (
+                    f"{spec.where} (component {spec.component!r}): the beam node at eta = "
+                    f"{(verts[k, 1] - y_min) / span:.3g} (panel {getattr(surfaces[owner[k - 1]], 'name', '?')!r}, "
+                    f"x = {verts[k, 0]:.4g} m, y = {verts[k, 1]:.4g} m)")
             kind[next_dof : next_dof + 3] = (0, 1, 2)
             dof_x[next_dof : next_dof + 3] = verts[k, 0]
             next_dof += 3
@@ -494,12 +516,12 @@ def assemble(
         for i in set(owner):
             panel_chain[i] = len(chains)
         chains.append(chain)
-        span = max(y_max - y_min, 1e-300)
         eta_mid = (0.5 * (verts[:-1, 1] + verts[1:, 1]) - y_min) / span
         ei = _interp(spec.eta, spec.ei_nm2, eta_mid)
         gj = _interp(spec.eta, spec.gj_nm2, eta_mid)
         k_loc += [_element_k(a, b, c) for a, b, c in zip(ei, gj, L, strict=True)]
-        # Two points per Gauss section, streamwise at cg_fraction ± gyration_fraction of the chord.
+        # chordwise_mass_points per Gauss section, streamwise at cg_fraction + gyration_fraction·ζ_k of the
+        # chord, ζ_k evenly spaced with mean 0 and mean square 1 (two points: ζ = ∓1).
         ag = (verts[:-1, None, :] + GAUSS_XI[None, :, None] * seg[:, None, :]).reshape(-1, 2)
         mg = (GAUSS_W[None, :] * L[:, None]).ravel() * _interp(
             spec.eta, spec.mass_per_length_kg_m, (ag[:, 1] - y_min) / span)
@@ -509,10 +531,12 @@ def assemble(
         t = (ag[:, 1] - c[:, 0, 1]) / np.maximum(c[:, 1, 1] - c[:, 0, 1], 1e-300)
         x_le = c[:, 0, 0] + t * (c[:, 1, 0] - c[:, 0, 0])
         chord = (c[:, 3, 0] - c[:, 0, 0]) + t * ((c[:, 2, 0] - c[:, 1, 0]) - (c[:, 3, 0] - c[:, 0, 0]))
-        for sign in (-1.0, 1.0):
-            xy = np.stack([x_le + (spec.cg_fraction + sign * spec.gyration_fraction) * chord, ag[:, 1]], 1)
+        n_c = spec.chordwise_mass_points
+        zeta = (np.arange(n_c) - 0.5 * (n_c - 1)) * math.sqrt(12.0 / (n_c**2 - 1))
+        for z in zeta:
+            xy = np.stack([x_le + (spec.cg_fraction + z * spec.gyration_fraction) * chord, ag[:, 1]], 1)
             pts.append(xy)
-            pmass.append(0.5 * mg)
+            pmass.append(mg / n_c)
             pcomp += [spec.component] * len(xy)
             prow.append(chain.rows(xy)[0])
     K = np.zeros((n_dof, n_dof))
@@ -538,12 +562,32 @@ def assemble(
     try:
         scipy.linalg.cholesky(M)
     except np.linalg.LinAlgError:
-        raise ModelError(
-            "structure: the mass matrix is not positive definite; every beam needs mass_per_length_kg_m > 0 "
-            "along its whole length (and lifting beams gyration_fraction > 0)"
-        ) from None
+        raise ModelError(singular_mass_message(M, where)) from None
     return BeamFE(2.0 * K, M, kind, dof_x, np.concatenate(pts), node_mass, node_rows, tuple(pcomp),
-                  tuple(chains), tuple(panel_chain), polygons)
+                  tuple(chains), tuple(panel_chain), polygons, tuple(where))
+
+
+def singular_mass_message(M: np.ndarray, dof_where: Sequence[str]) -> str:
+    """Return a one-line message naming the node (input key, position) of the mass matrix's null space.
+
+    The node is the one with the largest share of the eigenvector of M's smallest eigenvalue.
+    """
+    lam, vec = np.linalg.eigh(M)
+    v = vec[:, 0] ** 2
+    if not dof_where:
+        return f"structure: the mass matrix is not positive definite (smallest eigenvalue {lam[0]:.3g})"
+    share: dict[str, float] = {}
+    for label, x in zip(dof_where, v, strict=True):
+        share[label] = share.get(label, 0.0) + float(x)
+    label = max(share, key=share.__getitem__)
+    if label.startswith("structure.fuselage"):
+        hint = "mass_per_length_kg_m must be > 0 along the whole fuselage"
+    else:
+        hint = ("its elements carry too few independent mass points (each Gauss section's mass points move with "
+                "the perpendicular section they lie on, so on a swept long-chord panel those aft of the axis land "
+                "farther outboard); give chordwise_mass_points = 4, fewer beam_elements, or "
+                "mass_per_length_kg_m > 0 and gyration_fraction > 0 there")
+    return f"{label}: the mass matrix is not positive definite (no independent mass on this node); {hint}"
 
 
 @dataclass(frozen=True)
@@ -577,7 +621,10 @@ def beam_modes(fe: BeamFE, n_flexible: int, b_ref_m: float) -> BeamModes:
     rigid = fe.rigid_dofs(x_cg, b_ref_m)
     if n_flexible == 0:
         return BeamModes(fe, np.zeros(2), rigid, x_cg)
-    lam, vec = scipy.linalg.eigh(fe.K, fe.M, subset_by_index=[0, n_flexible + 1])
+    try:
+        lam, vec = scipy.linalg.eigh(fe.K, fe.M, subset_by_index=[0, n_flexible + 1])
+    except np.linalg.LinAlgError:  # M positive definite to Cholesky in assemble, not to eigh's reduction
+        raise ModelError(singular_mass_message(fe.M, fe.dof_where)) from None
     scale = max(abs(lam[-1]), 1e-300)
     if lam[2] < 1e-9 * scale or lam[2] < (2 * math.pi * 1e-3) ** 2:
         raise ModelError(

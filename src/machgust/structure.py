@@ -19,7 +19,9 @@ displacements (loads recovery), and shapes and slopes at any planform point (the
 - ``[[structure.beams]]`` per lifting component: ``component``, ``eta`` [[0, 1]] (fractions of its span),
   ``mass_per_length_kg_m`` (per unit axis length, one side), ``ei_nm2``, ``gj_nm2``, optional
   ``mass_kg`` (one side), ``elastic_axis_fraction`` [0.4], ``cg_fraction`` [0.45],
-  ``gyration_fraction`` [0.2]. An entry replaces the preset's entry of that component key by key.
+  ``gyration_fraction`` [0.2], ``chordwise_mass_points`` [2]: points per section carrying its mass
+  (4 for long-chord, highly swept panels such as an ogee strake; :mod:`machgust.beam`, Mass). An entry
+  replaces the preset's entry of that component key by key.
 - ``[[structure.masses]]``: ``name``, ``mass_kg`` (each side's; at y = 0 the whole mass) at ``x_m``,
   ``y_m`` or at ``component``, ``eta``, ``chord_fraction`` [0.5] (``component = "fuselage"``: ``eta`` is the
   fraction of its length). Replaces the preset's list.
@@ -127,7 +129,8 @@ def _read_fuselage(t: Table, d: Mapping[str, Any]) -> FuselageSpec | None:
 def _read_beam(t: Table, d: Mapping[str, Any]) -> BeamSpec:
     component = t.take_str("component")
     eta, mass, ei, gj = _distribution(t, "eta", ("mass_per_length_kg_m", "ei_nm2", "gj_nm2"), d)
-    d = {"elastic_axis_fraction": 0.4, "cg_fraction": 0.45, "gyration_fraction": 0.2, "mass_kg": None, **d}
+    d = {"elastic_axis_fraction": 0.4, "cg_fraction": 0.45, "gyration_fraction": 0.2, "mass_kg": None,
+         "chordwise_mass_points": 2, **d}
     spec = BeamSpec(
         component, eta, mass, ei, gj,
         elastic_axis_fraction=_take(t, "take_float", "elastic_axis_fraction", d, lo=0.0, hi=1.0),
@@ -135,6 +138,7 @@ def _read_beam(t: Table, d: Mapping[str, Any]) -> BeamSpec:
         gyration_fraction=_take(t, "take_float", "gyration_fraction", d, lo=0.0, hi=0.5, lo_open=True),
         mass_kg=_take(t, "take_float", "mass_kg", d, lo=0.0, lo_open=True),
         where=t.where,
+        chordwise_mass_points=_take(t, "take_int", "chordwise_mass_points", d, lo=2, hi=16),
     )
     t.finish()
     return spec
