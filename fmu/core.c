@@ -4,6 +4,15 @@
 
 #include "core.h"
 
+/* No contraction of a * b + c into a fused multiply-add, whatever the build flags (an importer's
+ * rebuild with -std=gnu11 or -ffp-contract=fast included): every build and every clone below rounds
+ * each product and each sum, in the order written, like machgust.discrete.Stepper. */
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC optimize("fp-contract=off")
+#else
+#pragma STDC FP_CONTRACT OFF
+#endif
+
 void mg_core_reset(mg_core *c) {
     memset(c, 0, sizeof(*c));
     c->turbulence_on = 0;
@@ -27,7 +36,7 @@ void mg_core_start(mg_core *c) {
     }
     for (i = 0; i < MG_NF; i++) c->xf[i] = z[i];
     c->head = 0;
-    for (j = 1; j <= MG_NP; j++) c->past[j - 1] = c->sigma_w_mps * z[MG_NF + j - 1];
+    for (j = 1; j <= MG_NP; j++) c->past[j - 1] = c->past[MG_NP + j - 1] = c->sigma_w_mps * z[MG_NF + j - 1];
     for (i = 0; i < MG_NX; i++) c->x[i] = c->sigma_w_mps * z[MG_NF + MG_NH + i];
 }
 
@@ -40,7 +49,7 @@ double mg_core_gust(const mg_core *c) {
 }
 
 static double lag(const mg_core *c, double w_now, int j) {
-    return j == 0 ? w_now : c->past[(c->head + j - 1) % MG_NP];
+    return j == 0 ? w_now : c->past[c->head + j - 1];  /* j <= MG_NP */
 }
 
 /* u = [zone gusts (MG_NZ), other inputs (MG_NI - 1)] */
@@ -54,47 +63,59 @@ static void full_input(const mg_core *c, double w_now, double *u) {
     for (k = 1; k < MG_NI; k++) u[MG_NZ + k - 1] = c->input[k];
 }
 
-/* out[0..N) += (columns j0 .. j1 of M, stored transposed with row length N) times v[j0 .. j1):
- * column-at-a-time (axpy) loops of constant length N that the compiler vectorises, four columns per
- * pass so that out[] is loaded and stored once per four. Each out[i] still adds j = j0, j0 + 1, ...
- * in order: the rounding does not depend on the blocking. */
-#define MG_AXPY_COLUMNS(N, out, mt, v, j0, j1) do { \
-        int i_, j_ = (j0); \
-        for (; j_ + 4 <= (j1); j_ += 4) { \
-            const double *c0_ = (mt) + (long)j_ * (N), *c1_ = c0_ + (N), *c2_ = c1_ + (N), *c3_ = c2_ + (N); \
-            const double v0_ = (v)[j_], v1_ = (v)[j_ + 1], v2_ = (v)[j_ + 2], v3_ = (v)[j_ + 3]; \
-            for (i_ = 0; i_ < (N); i_++) \
+/* out[0..R) += M v for a block of NC columns of R rows stored column after column (M[c * R + i]):
+ * column-at-a-time (axpy) loops of constant length R that the compiler vectorises, four columns per
+ * pass so that out[] is loaded and stored once per four. Each out[i] still adds c = 0, 1, ... in
+ * order: the rounding does not depend on the blocking. */
+#define MG_AXPY_BLOCK(R, NC, out, mt, v) do { \
+        int i_, c_ = 0; \
+        for (; c_ + 4 <= (NC); c_ += 4) { \
+            const double *c0_ = (mt) + c_ * (R), *c1_ = c0_ + (R), *c2_ = c1_ + (R), *c3_ = c2_ + (R); \
+            const double v0_ = (v)[c_], v1_ = (v)[c_ + 1], v2_ = (v)[c_ + 2], v3_ = (v)[c_ + 3]; \
+            for (i_ = 0; i_ < (R); i_++) \
                 (out)[i_] = (((out)[i_] + c0_[i_] * v0_) + c1_[i_] * v1_ + c2_[i_] * v2_) + c3_[i_] * v3_; \
         } \
-        for (; j_ < (j1); j_++) { \
-            const double *c0_ = (mt) + (long)j_ * (N), v0_ = (v)[j_]; \
-            for (i_ = 0; i_ < (N); i_++) (out)[i_] += c0_[i_] * v0_; \
+        for (; c_ < (NC); c_++) { \
+            const double *c0_ = (mt) + c_ * (R), v0_ = (v)[c_]; \
+            for (i_ = 0; i_ < (R); i_++) (out)[i_] += c0_[i_] * v0_; \
         } \
     } while (0)
 
-/* out[0..N) = M v + Nm u (M, Nm transposed and zero-padded to N, a multiple of 4). */
-#define MG_MAT_VEC(N, out, mt, v, nt, u) do { \
-        int k_; \
-        for (k_ = 0; k_ < (N); k_++) (out)[k_] = 0.0; \
-        MG_AXPY_COLUMNS(N, out, mt, v, 0, MG_NX); \
-        MG_AXPY_COLUMNS(N, out, nt, u, 0, MG_NU); \
-    } while (0)
+/* One segment of model.h's MG_<M>_SEGMENTS: columns j0 .. j0 + nc - 1 of a matrix, whose nonzeros all
+ * lie in rows lo .. lo + rows - 1, times v[j0 ..]. The segments come in column order and skip only
+ * exact zeros: a skipped term 0 * v[j] (v finite) would add +-0 to a sum that starts at +0.0 and so
+ * is never -0 (round to nearest), which leaves the sum unchanged bit for bit. Adds into `out`. */
+#define MG_SEGMENT(M, v, j0, nc, lo, rows, off) MG_AXPY_BLOCK(rows, nc, out + (lo), (M) + (off), (v) + (j0));
+
+#if defined(_MSC_VER)
+#define MG_RESTRICT __restrict
+#else
+#define MG_RESTRICT restrict
+#endif
 
 /* On x86-64 Linux with GCC, also build an AVX2 clone of the two kernels that the loader picks when
- * the CPU has it (ifunc); elsewhere, plain C99. With -std=c99 GCC does not contract a * b + c into
- * FMA, so both clones round identically. */
+ * the CPU has it (ifunc); elsewhere, plain C99. With contraction off (above) both clones round
+ * identically. */
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__) && __GNUC__ >= 11
 #define MG_CLONES __attribute__((target_clones("default", "arch=x86-64-v3")))
 #else
 #define MG_CLONES
 #endif
 
-MG_CLONES static void state_update(double *xn, const double *x, const double *u) {
-    MG_MAT_VEC(MG_NXP, xn, MG_AT, x, MG_BT, u);
+/* out = A x + B u (MG_NXP rows, padding rows stay 0). */
+MG_CLONES static void state_update(double *MG_RESTRICT out, const double *MG_RESTRICT x, const double *MG_RESTRICT u) {
+    int k;
+    for (k = 0; k < MG_NXP; k++) out[k] = 0.0;
+    MG_A_SEGMENTS(MG_SEGMENT, MG_A_VALUES, x)
+    MG_B_SEGMENTS(MG_SEGMENT, MG_B_VALUES, u)
 }
 
-MG_CLONES static void output_eval(double *yp, const double *x, const double *u) {
-    MG_MAT_VEC(MG_NYP, yp, MG_CT, x, MG_D_T, u);
+/* out = C x + D u (MG_NYP rows). */
+MG_CLONES static void output_eval(double *MG_RESTRICT out, const double *MG_RESTRICT x, const double *MG_RESTRICT u) {
+    int k;
+    for (k = 0; k < MG_NYP; k++) out[k] = 0.0;
+    MG_C_SEGMENTS(MG_SEGMENT, MG_C_VALUES, x)
+    MG_D_SEGMENTS(MG_SEGMENT, MG_D_VALUES, u)
 }
 
 void mg_core_outputs(const mg_core *c, double *y) {
@@ -112,7 +133,7 @@ void mg_core_substep(mg_core *c) {
     state_update(xn, c->x, u);
     memcpy(c->x, xn, sizeof(xn));
     c->head = (c->head + MG_NP - 1) % MG_NP;
-    c->past[c->head] = w_now;
+    c->past[c->head] = c->past[c->head + MG_NP] = w_now;
     if (c->turbulence_on) {
         double eps[MG_NF], xfn[MG_NF];
         for (j = 0; j < MG_NF; j++) eps[j] = mg_rng_normal(&c->rng);

@@ -13,15 +13,25 @@
 
 #include <stdint.h>
 
+/* The FMU exports only the fmi2* / fmi3* functions: its internal mg_* functions are hidden (no clash
+ * between two FMUs in one process, and direct rather than PLT calls inside the library). */
+#ifndef MG_INTERNAL
+#if defined(__GNUC__) && !defined(_WIN32) && !defined(__CYGWIN__)
+#define MG_INTERNAL __attribute__((visibility("hidden")))
+#else
+#define MG_INTERNAL
+#endif
+#endif
+
 typedef struct {
     uint64_t s[4];
     double cached;   /* second Box-Muller deviate */
     int has_cached;
 } mg_rng;
 
-void mg_rng_seed(mg_rng *r, uint64_t seed);
-uint64_t mg_rng_next(mg_rng *r);
-double mg_rng_uniform(mg_rng *r);
-double mg_rng_normal(mg_rng *r);
+MG_INTERNAL void mg_rng_seed(mg_rng *r, uint64_t seed);
+MG_INTERNAL uint64_t mg_rng_next(mg_rng *r);
+MG_INTERNAL double mg_rng_uniform(mg_rng *r);
+MG_INTERNAL double mg_rng_normal(mg_rng *r);
 
 #endif

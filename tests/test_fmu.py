@@ -4,6 +4,7 @@ with no Python, and refusal of bad parameters (issue 9)."""
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import subprocess
 import zipfile
@@ -209,8 +210,9 @@ def test_seed_scenario_export_equals_stepper(tmp_path, monkeypatch):
     w = gust_record(600)
     # This model is rounding-sensitive: two float64 evaluations of Stepper.step's arithmetic in different
     # summation orders (numpy/BLAS vs the C loops) differ by ~1e-6 of the peak after 600 steps (measured:
-    # numpy 1.3e-6, C 6.6e-7 off an 80-bit long-double run), so 1e-9 is checked on the well-conditioned
-    # synthetic models and here the FMU is held to the extended-precision step loop.
+    # numpy 2.9e-6 off an 80-bit long-double run; cond(A) 6.4e11; the rows of the flexible-mode
+    # velocities add RFA lag-state terms ~3e6 times larger than their result), so the FMU is held to
+    # the extended-precision step loop, and to the bits of the compiled Stepper, which sums in its order.
     zones = model.zone_inputs(w)
     ld = np.longdouble
     a, b, c, d = (m.astype(ld) for m in (model.a, model.b, model.c, model.d))
@@ -225,6 +227,12 @@ def test_seed_scenario_export_equals_stepper(tmp_path, monkeypatch):
     slave.free()
     err = np.abs(got - expected) / np.abs(expected).max(axis=0)
     assert err.max() < 5e-6, err.max()
+    # machgust simulate --gust-csv runs Stepper.run; its compiled recursion (machgust._native) adds
+    # the same terms in the same column order without FMA, so there the FMU gives the same bits.
+    from machgust import _native
+
+    if _native.backend() == "c":
+        assert np.array_equal(got, Stepper(model).run(w))
 
 
 @pytest.mark.slow
@@ -359,3 +367,151 @@ def test_export_never_overwrites_an_existing_file(tmp_path, capsys):
     assert main(["export-fmu", str(ROOT / "scenarios" / "seed_wing_tail_m25.toml"), "-o", str(target)]) == 2
     assert "mine.fmu" in capsys.readouterr().err
     assert target.read_bytes() == b"a user's file"
+
+
+def block_sparse_model(n_dense=7, n_lag=6, n_y=5, seed=3) -> DiscreteModel:
+    """Return a stable model shaped like the SST's: lag states that feed only themselves (columns of A
+    with the diagonal entry only), an all-zero column, outputs reading a band of states only."""
+    rng = np.random.default_rng(seed)
+    n_x = n_dense + n_lag
+    q, _ = np.linalg.qr(rng.standard_normal((n_dense, n_dense)))
+    a = np.zeros((n_x, n_x))
+    a[:n_dense, :n_dense] = q @ np.diag(rng.uniform(0.3, 0.9, n_dense)) @ q.T
+    a[:, n_dense - 1] = 0.0  # a state that feeds nothing
+    a[n_dense:, :n_dense] = 0.1 * rng.standard_normal((n_lag, n_dense))
+    a[np.arange(n_dense, n_x), np.arange(n_dense, n_x)] = rng.uniform(0.2, 0.8, n_lag)
+    b = rng.standard_normal((n_x, 3))
+    c = np.zeros((n_y, n_x))
+    c[:2, :n_dense] = rng.standard_normal((2, n_dense))
+    c[2:, n_dense:] = rng.standard_normal((n_y - 2, n_lag))
+    d = rng.standard_normal((n_y, 3))
+    d[0] = 0.0
+    return DiscreteModel(DT, a, b, c, d, np.array([0.0, 1.3, 2.7]), ("w_gust_mps",), ("m/s",),
+                         tuple(f"y{i}" for i in range(n_y)), ("m",) * n_y, tuple(f"x{i}" for i in range(n_x)))
+
+
+def test_column_segments_cover_every_nonzero_in_column_order():
+    from machgust.fmu_export import column_segments
+
+    model = block_sparse_model(n_dense=20, n_lag=24)
+    for m in (model.a, model.b, model.c, model.d, np.zeros((5, 3))):
+        segs = column_segments(m)
+        covered = np.zeros(m.shape, bool)
+        j_next = 0
+        for j0, nc, lo, rows in segs:
+            assert j0 >= j_next and nc >= 1 and lo % 4 == 0 and rows % 4 == 0 and rows > 0
+            assert lo + rows <= -(-m.shape[0] // 4) * 4
+            covered[lo : lo + rows, j0 : j0 + nc] = True
+            j_next = j0 + nc
+        assert j_next <= m.shape[1]
+        assert np.all(covered[m != 0]), "a nonzero entry lies outside every segment"
+    # the lag columns (diagonal only) are not multiplied over the full height
+    work = sum(nc * rows for _, nc, _, rows in column_segments(model.a))
+    assert work < 0.8 * model.a.shape[1] * -(-model.a.shape[0] // 4) * 4
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_fmu_is_bitwise_the_column_order_sum(tmp_path, version):
+    # The FMU's arithmetic, exact-zero blocks skipped, equals bit for bit a float64 loop that adds
+    # every term, zeros included, column after column (no FMA): the skipping and the clones change
+    # nothing, and no build contracts a * b + c.
+    model = block_sparse_model()
+    r = export_fmu(model, TurbulenceBake(unit_filter(), 1.0, 300.0, "dryden"), tmp_path / "bs.fmu",
+                   fmi_version=version)
+    w = gust_record(300)
+    zones = model.zone_inputs(w)
+
+    def column_sum(m, v, acc):
+        for j in range(m.shape[1]):
+            acc = acc + m[:, j] * v[j]
+        return acc
+
+    x = np.zeros(model.n_states)
+    expected = np.empty((w.size, len(model.output_names)))
+    for n, u in enumerate(zones):
+        expected[n] = column_sum(model.d, u, column_sum(model.c, x, np.zeros(len(model.output_names))))
+        x = column_sum(model.b, u, column_sum(model.a, x, np.zeros(model.n_states)))
+    slave = Slave(r.path)
+    slave.init()
+    got = drive(slave, w)
+    slave.free()
+    assert np.array_equal(got, expected)
+    assert np.abs(expected[-100:]).max() > 0.1  # a live response, not zeros
+
+
+def test_bench_fmu_c_host_and_fmpy(fmus, tmp_path):
+    from machgust.fmu_bench import compile_bench_host, run_c_host, run_fmpy
+
+    path = fmus[2][0]
+    host = compile_bench_host(tmp_path / "bench_host")
+    c = run_c_host(host, path, n_steps=2000, repeats=3, workdir=tmp_path)
+    assert c["finite"] and c["outputs"] == 4 and c["dt_s"] == DT
+    assert len(c["step_wall_s"]) == 3 and len(c["substep_cpu_s"]) == 3
+    assert all(t > 0 for t in c["step_wall_s"] + c["substep_wall_s"])
+    assert c["steps_per_s"] == pytest.approx(2000 / np.median(c["step_wall_s"]))
+    f = run_fmpy(path, n_steps=200, repeats=1)
+    assert f["simulate_fmu_steps_per_s"] > 0 and f["slave_loop_steps_per_s"] > 0
+
+
+def _build_wheel(src: Path, out: Path) -> subprocess.CompletedProcess:
+    """Build the wheel of the checkout copy ``src`` into ``out``: without build isolation when this
+    environment has the build requirements, else with pip's isolated build environment."""
+    import importlib.util
+    import sys
+
+    import setuptools
+
+    have = importlib.util.find_spec("wheel") is not None and int(setuptools.__version__.split(".")[0]) >= 68
+    cmd = [sys.executable, "-m", "pip", "wheel", str(src), "--no-deps", "-w", str(out), "-q"]
+    return subprocess.run(cmd + (["--no-build-isolation"] if have else []), capture_output=True, text=True,
+                          timeout=600, check=False)
+
+
+@pytest.mark.slow
+def test_wheel_ships_the_fmu_sources_and_exports(fmus, tmp_path):
+    import sys
+    import sysconfig
+
+    from machgust.fmu_export import FMU_SOURCE_FILES
+
+    # Build from a copy so that no build/ or egg-info lands in the checkout.
+    src = tmp_path / "src_copy"
+    src.mkdir()
+    for f in ("pyproject.toml", "README.md"):
+        shutil.copy2(ROOT / f, src / f)
+    ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "*.so")
+    shutil.copytree(ROOT / "src", src / "src", ignore=ignore)
+    shutil.copytree(ROOT / "fmu", src / "fmu", ignore=ignore)
+    proc = _build_wheel(src, tmp_path / "wheels")
+    offline = ("No matching distribution", "Could not find a version")
+    if proc.returncode != 0 and any(m in proc.stderr for m in offline):
+        pytest.skip(f"no build requirements available offline: {proc.stderr.strip()[-300:]}")
+    assert proc.returncode == 0, proc.stderr
+    (wheel,) = (tmp_path / "wheels").glob("machgust-*.whl")
+    with zipfile.ZipFile(wheel) as zf:
+        names = set(zf.namelist())
+        data = next(n.split("/")[0] for n in names if n.endswith(".data/data/share/machgust/fmu/core.c"))
+        for f in FMU_SOURCE_FILES:
+            assert zf.read(f"{data}/data/share/machgust/fmu/{f}") == (ROOT / "fmu" / f).read_bytes(), f
+    # A normal (non-editable) install, into a throw-away venv so that this environment's install is
+    # never touched, finds them there and exports an FMU; numpy, fmpy, ... come from this environment.
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=120)
+    py = venv / "bin" / "python"
+    subprocess.run([sys.executable, "-m", "pip", "--python", str(py), "install", "-q", "--no-deps", "--no-index",
+                    str(wheel)], check=True, capture_output=True, timeout=300)
+    site = Path(subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
+                               check=True, capture_output=True, text=True).stdout.strip())
+    (site / "zz_host_env.pth").write_text(sysconfig.get_path("purelib") + "\n")  # after the wheel's machgust
+    script = (
+        "import machgust, machgust.fmu_export as fe, sys\n"
+        "sys.path.insert(0, sys.argv[1]); from test_fmu import synthetic_model, unit_filter\n"
+        "print(machgust.__file__); print(fe.fmu_source_dir())\n"
+        "r = fe.export_fmu(synthetic_model(), fe.TurbulenceBake(unit_filter(), 1.0, 300.0, 'dryden'), sys.argv[2])\n"
+        "print(r.path)\n")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    out = subprocess.run([str(py), "-c", script, str(ROOT / "tests"), str(tmp_path / "w.fmu")], env=env,
+                         capture_output=True, text=True, timeout=300, check=True).stdout.splitlines()
+    assert Path(out[0]).resolve().is_relative_to(site.resolve())
+    assert Path(out[1]) == (venv / "share" / "machgust" / "fmu").resolve()
+    assert validate_fmu(out[2]) == []

@@ -15,15 +15,19 @@ def add_export_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dt-s", type=float, default=0.005, help="internal time step of the FMU [s]")
 
 
-def scenario_fmu(scenario, path: str | Path, *, fmi_version: int = 2, dt_s: float = 0.005):
-    """Return the :class:`~machgust.fmu_export.ExportResult` of exporting ``scenario`` at ``dt_s`` [s]."""
+def scenario_fmu(scenario, path: str | Path, *, fmi_version: int = 2, dt_s: float = 0.005, time_model=None):
+    """Return the :class:`~machgust.fmu_export.ExportResult` of exporting ``scenario`` at ``dt_s`` [s].
+
+    ``time_model``: the scenario's ``build_time_model(scenario, dt_s=dt_s)`` if already built."""
     from .fmu_export import TurbulenceBake, export_fmu, model_identifier
     from .simulate_cli import build_time_model
     from .turbulence import discretize_filter, turbulence_filter
 
     if not dt_s > 0:
         raise InputError(f"--dt-s: {dt_s} must be > 0")
-    tm = build_time_model(scenario, dt_s=dt_s)
+    tm = build_time_model(scenario, dt_s=dt_s) if time_model is None else time_model
+    if abs(tm.discrete.dt_s - dt_s) > 1e-12 * dt_s:
+        raise InputError(f"time_model: dt {tm.discrete.dt_s:g} s differs from --dt-s {dt_s:g} s")
     turb = tm.turbulence
     kind = "von_karman" if turb.spectrum == "von_karman" else "dryden"
     unit = discretize_filter(turbulence_filter(kind, 1.0, turb.scale_m, scenario.flight.velocity_mps), dt_s)

@@ -2,14 +2,15 @@
 
 The hand-written C sources live in the repository's ``fmu/`` directory (``core.c`` the stepper, which
 does exactly the arithmetic of :meth:`machgust.discrete.Stepper.step`; ``rng.c`` the documented
-xoshiro256** + Box–Muller generator; ``fmi2.c`` / ``fmi3.c`` the interfaces). :func:`export_fmu` writes
-the model's matrices, delays, the unit-σ turbulence filter and the factor of the stationary covariance
-of filter + delay line + aircraft (the FMU starts stationary, as ``machgust simulate`` does) into a
-generated ``model.h`` (C99 hex
-float literals, so every double is bit-exact), writes ``modelDescription.xml``, compiles the sources
-with ``gcc -shared -fPIC -O2 -std=c99`` against the FMI headers shipped with fmpy, and packs binaries
-and sources so that any importer can rebuild (``fmpy compile``). The binary depends on libc and libm
-only.
+xoshiro256** + Box–Muller generator; ``fmi2.c`` / ``fmi3.c`` the interfaces); a wheel installs them
+under ``<prefix>/share/machgust/fmu`` (:func:`fmu_source_dir`). :func:`export_fmu` writes the model's
+matrices (by column segments that skip exact-zero blocks, :func:`column_segments`), delays, the unit-σ
+turbulence filter and the factor of the stationary covariance of filter + delay line + aircraft (the
+FMU starts stationary, as ``machgust simulate`` does) into a generated ``model.h`` (C99 hex float
+literals, so every double is bit-exact), writes ``modelDescription.xml``, compiles the sources with
+``gcc -shared -fPIC -O2 -std=c99 -ffp-contract=off`` against the FMI headers shipped with fmpy, and
+packs binaries and sources so that any importer can rebuild (``fmpy compile``). The binary depends on
+libc and libm only.
 
 Turbulence: the filter is discretised at export for the scenario's spectrum, scale L and airspeed
 with σ_w = 1; the parameter ``sigma_w_mps`` scales its output linearly (exact, the filter is linear in
@@ -41,10 +42,53 @@ from .turbulence import DiscreteFilter
 
 log = logging.getLogger(__name__)
 
-#: Hand-written C sources (repository ``fmu/``).
-FMU_SOURCE_DIR = Path(__file__).resolve().parents[2] / "fmu"
 _COMMON_SOURCES = ("core.c", "rng.c")
 _HEADERS = ("core.h", "rng.h")
+#: Every file of the FMU source folder that an export or ``machgust bench`` reads.
+FMU_SOURCE_FILES = ("fmi2.c", "fmi3.c", *_COMMON_SOURCES, *_HEADERS, "README.md", "bench_host.c")
+#: The repository's ``fmu/`` folder (a source checkout or an editable install).
+CHECKOUT_SOURCE_DIR = Path(__file__).resolve().parents[2] / "fmu"
+_DATA_SUBDIR = ("share", "machgust", "fmu")  # where pyproject's data-files puts fmu/ in a wheel install
+#: gcc flags of the FMU binary. -ffp-contract=off (also what -std=c99 implies, and core.c's pragma):
+#: no fused multiply-add, so the arithmetic is Stepper.step's, rounding for rounding.
+CFLAGS = ("-O2", "-std=c99", "-ffp-contract=off", "-Wall")
+
+
+def _complete(folder: Path) -> bool:
+    return all((folder / f).is_file() for f in FMU_SOURCE_FILES)
+
+
+def fmu_source_dir() -> Path:
+    """Return the folder of the FMU's hand-written C sources.
+
+    A source checkout (editable install) uses its top-level ``fmu/``, the one copy; a wheel install
+    uses the copy that ``pip install`` put under ``<prefix>/share/machgust/fmu`` (pyproject
+    data-files), located through the installed distribution's file list, whatever the install
+    scheme (venv, ``--user``, ``--prefix``).
+    """
+    if _complete(CHECKOUT_SOURCE_DIR):
+        return CHECKOUT_SOURCE_DIR
+    tried = [CHECKOUT_SOURCE_DIR]
+    try:
+        from importlib.metadata import PackageNotFoundError, distribution
+
+        dist = distribution("machgust")
+        for f in dist.files or ():
+            if f.name == "core.c" and tuple(f.parts[-4:-1]) == _DATA_SUBDIR:
+                folder = Path(dist.locate_file(f)).resolve().parent
+                if _complete(folder):
+                    return folder
+                tried.append(folder)
+    except PackageNotFoundError:
+        pass
+    import sysconfig
+
+    for scheme in sysconfig.get_scheme_names():
+        folder = Path(sysconfig.get_path("data", scheme)).joinpath(*_DATA_SUBDIR)
+        if folder not in tried and _complete(folder):
+            return folder
+    raise FmuBuildError("FMU export: the C sources (fmu/) were not found in a source checkout or under "
+                        f"<prefix>/{'/'.join(_DATA_SUBDIR)}; reinstall machgust (tried {', '.join(map(str, tried))})")
 
 # SI base-unit exponents of the units the models use (FMI UnitDefinitions); others get a name only.
 _BASE_UNITS = {
@@ -114,7 +158,7 @@ def _check(model: DiscreteModel, turb: TurbulenceBake, fmi_version: int) -> None
         raise InputError(f"sigma_w_mps: {turb.sigma_w_mps} must be finite and ≥ 0")
 
 
-def _c_array(name: str, values, ctype: str = "double") -> str:
+def _c_array(name: str, values, ctype: str = "double", aligned: bool = False) -> str:
     flat = np.asarray(values).ravel()
     if ctype == "double":
         items = [float(v).hex() for v in flat]
@@ -123,17 +167,72 @@ def _c_array(name: str, values, ctype: str = "double") -> str:
     if not items:
         items = ["0"]
     body = ",\n    ".join(", ".join(items[i : i + 4]) for i in range(0, len(items), 4))
-    return f"static const {ctype} {name}[] = {{\n    {body}\n}};\n"
+    align = " MG_ALIGNED" if aligned else ""
+    return f"static const {ctype} {name}[]{align} = {{\n    {body}\n}};\n"
 
 
 def _pad(n: int) -> int:
     return -(-n // 4) * 4
 
 
-def _padded_transpose(m: np.ndarray) -> np.ndarray:
-    out = np.zeros((m.shape[1], _pad(m.shape[0])))
-    out[:, : m.shape[0]] = m.T
-    return out
+#: Cost of one segment pass in multiply-adds (loop set-up, broadcasts), used to choose the segments.
+_SEGMENT_OVERHEAD = 32
+
+
+def column_segments(m: np.ndarray, overhead: int = _SEGMENT_OVERHEAD) -> list[tuple[int, int, int, int]]:
+    """Return the segments (j0, nc, lo, rows) of ``m``'s columns that core.c multiplies.
+
+    Columns j0 .. j0 + nc - 1 form one segment that touches rows lo .. lo + rows - 1 only (lo and rows
+    multiples of 4, within the padded row count): every nonzero of those columns lies in that band,
+    so the skipped entries are exact zeros. The partition minimises Σ (nc · rows + ``overhead``) by
+    dynamic programming over the column order; all-zero column runs get no segment. The segments
+    keep the column order, so each sum still adds its nonzero terms j = 0, 1, ... in order.
+    """
+    n_rows, n_cols = m.shape
+    n_pad = _pad(n_rows)
+    band = []
+    for j in range(n_cols):
+        r = np.flatnonzero(m[:, j])
+        band.append(None if r.size == 0 else (int(r[0]) // 4 * 4, min(n_pad, _pad(int(r[-1]) + 1))))
+    best = [0.0] + [np.inf] * n_cols
+    choice = [0] * (n_cols + 1)
+    for j1 in range(1, n_cols + 1):
+        lo, hi = n_pad, 0
+        for j0 in range(j1 - 1, -1, -1):
+            if band[j0] is not None:
+                lo, hi = min(lo, band[j0][0]), max(hi, band[j0][1])
+            cost = best[j0] + ((j1 - j0) * (hi - lo) + overhead if hi > lo else 0)
+            if cost < best[j1]:
+                best[j1], choice[j1] = cost, j0
+    segs = []
+    j1 = n_cols
+    while j1 > 0:
+        j0 = choice[j1]
+        bands = [b for b in band[j0:j1] if b is not None]
+        if bands:
+            lo, hi = min(b[0] for b in bands), max(b[1] for b in bands)
+            segs.append((j0, j1 - j0, lo, hi - lo))
+        j1 = j0
+    return segs[::-1]
+
+
+def _segment_table(tag: str, m: np.ndarray) -> tuple[str, str]:
+    """Return the X-macro of ``m``'s segments and its packed values (see :func:`column_segments`).
+
+    ``MG_<tag>_SEGMENTS(S, M, v)`` expands to ``S(M, v, j0, nc, lo, rows, off)`` per segment; the entry
+    of row i (lo ≤ i < lo + rows) and column j is ``MG_<tag>_VALUES[off + (j - j0) * rows + i - lo]``."""
+    segs = column_segments(m)
+    padded = np.zeros((_pad(m.shape[0]), m.shape[1]))
+    padded[: m.shape[0]] = m
+    values, calls, off = [], [], 0
+    for j0, nc, lo, rows in segs:
+        values.append(padded[lo : lo + rows, j0 : j0 + nc].T.ravel())
+        calls.append(f"S(M, v, {j0}, {nc}, {lo}, {rows}, {off})")
+        off += nc * rows
+    body = " \\\n    ".join(calls) if calls else "(void)(M); (void)(v); /* all zero */"
+    macro = f"#define MG_{tag}_SEGMENTS(S, M, v) \\\n    {body}\n"
+    data = np.concatenate(values) if values else np.zeros(0)
+    return macro, _c_array(f"MG_{tag}_VALUES", data, aligned=True)
 
 
 def _stationary_factor(p: np.ndarray) -> np.ndarray:
@@ -156,9 +255,12 @@ def model_header(model: DiscreteModel, turb: TurbulenceBake, guid: str) -> str:
     lines += [f"#define MG_DT_S {float(model.dt_s).hex()}", f"#define MG_SCALE_M {float(turb.scale_m).hex()}",
               f"#define MG_SIGMA_W_START {float(turb.sigma_w_mps).hex()}", f'#define MG_GUID "{guid}"', ""]
     text = "\n".join(lines) + "\n"
-    # Transposed and zero-padded: MG_AT[j * MG_NXP + i] = A[i, j] (core.c's vectorisable axpy loops).
-    for name, m in (("MG_AT", model.a), ("MG_BT", model.b), ("MG_CT", model.c), ("MG_D_T", model.d)):
-        text += _c_array(name, _padded_transpose(m))
+    # Column segments (exact-zero bands skipped, column order kept): core.c's vectorisable axpy loops.
+    text += ("#if defined(__GNUC__)\n#define MG_ALIGNED __attribute__((aligned(64)))\n#else\n"
+             "#define MG_ALIGNED\n#endif\n")
+    for tag, m in (("A", model.a), ("B", model.b), ("C", model.c), ("D", model.d)):
+        macro, data = _segment_table(tag, m)
+        text += macro + data
     text += _c_array("MG_DELAY_INT", d_int, "int") + _c_array("MG_DELAY_FRAC", model.zone_delay_samples - d_int)
     text += _c_array("MG_FILTER_A", f.a_d) + _c_array("MG_FILTER_L", f.l_d)
     text += _c_array("MG_FILTER_C", np.asarray(f.c).reshape(-1))
@@ -326,12 +428,12 @@ def fmi_include_dir() -> Path:
 
 
 def compile_binary(source_dir: Path, sources: list[str], out: Path) -> None:
-    """Compile ``sources`` in ``source_dir`` into the shared library ``out`` with gcc (C99, -O2)."""
+    """Compile ``sources`` in ``source_dir`` into the shared library ``out`` with gcc (:data:`CFLAGS`)."""
     gcc = shutil.which("gcc")
     if gcc is None:
         raise FmuBuildError("FMU export: gcc not found on PATH")
     out.parent.mkdir(parents=True, exist_ok=True)
-    cmd = [gcc, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", f"-I{source_dir}", f"-I{fmi_include_dir()}",
+    cmd = [gcc, "-shared", "-fPIC", *CFLAGS, f"-I{source_dir}", f"-I{fmi_include_dir()}",
            *[str(source_dir / s) for s in sources], "-o", str(out), "-lm"]
     log.info("compiling %s", " ".join(cmd))
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
@@ -352,8 +454,7 @@ def export_fmu(model: DiscreteModel, turb: TurbulenceBake, path: str | Path, *, 
     name : modelName; the modelIdentifier (library file name) is its C-identifier form.
     """
     _check(model, turb, fmi_version)
-    if not (FMU_SOURCE_DIR / "core.c").is_file():
-        raise FmuBuildError(f"FMU export: the C sources are missing from {FMU_SOURCE_DIR} (run from a source checkout)")
+    source_dir = fmu_source_dir()
     ident = model_identifier(name)
     guid = fmu_guid(model, turb, fmi_version)
     path = Path(path)
@@ -363,7 +464,7 @@ def export_fmu(model: DiscreteModel, turb: TurbulenceBake, path: str | Path, *, 
         src = root / "sources"
         src.mkdir()
         for f in (iface, *_COMMON_SOURCES, *_HEADERS, "README.md"):
-            shutil.copy2(FMU_SOURCE_DIR / f, src / f)
+            shutil.copy2(source_dir / f, src / f)
         (src / "model.h").write_text(model_header(model, turb, guid), encoding="utf-8")
         if fmi_version == 2:
             md = model_description_2(model, turb, guid, ident, name)
@@ -376,7 +477,7 @@ def export_fmu(model: DiscreteModel, turb: TurbulenceBake, path: str | Path, *, 
         compile_binary(src, [iface, *_COMMON_SOURCES], binary)
         doc = root / "documentation"
         doc.mkdir()
-        shutil.copy2(FMU_SOURCE_DIR / "README.md", doc / "README.md")
+        shutil.copy2(source_dir / "README.md", doc / "README.md")
         path.parent.mkdir(parents=True, exist_ok=True)
         buf = io.BytesIO()
         with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
