@@ -126,6 +126,26 @@ def test_replay_identical_turbulence_and_detects_change(tmp_path):
     assert r["first_difference"]["channel"] in m.output_names and r["max_abs_error"] > 0
 
 
+def mcap_recovered_rows(path) -> int:
+    """Return the float64 rows mcap's own streaming reader (CRCs checked) gets out of ``path``
+    before it stops at the end of a file cut short."""
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, Message
+    from mcap.stream_reader import StreamReader
+
+    rows, block = 0, None
+    with open(path, "rb") as fh:
+        try:
+            for r in StreamReader(fh, validate_crcs=True).records:
+                if isinstance(r, Channel) and r.topic == BLOCK_TOPIC:
+                    block = r.id
+                elif isinstance(r, Message) and r.channel_id == block:
+                    rows += int(np.frombuffer(r.data[8:16], "<u8")[0])
+        except (McapError, EOFError):
+            pass  # the cut
+    return rows
+
+
 def test_killed_writer_recovers_complete_chunks(tmp_path):
     log = tmp_path / "k.mcap"
     script = f"""
@@ -151,6 +171,7 @@ write({str(log)!r}, m, rec, "gust-csv", block_rows=1000)
     lg = read_run_log(log)
     assert lg.recovered and 0 < lg.samples < lg.planned == 400_000 and lg.samples % 1000 == 0
     assert "recovered" in lg.message and f"{lg.samples} of 400000 samples" in lg.message
+    assert mcap_recovered_rows(log) == lg.samples  # mcap's reader recovers the same chunks
     rec = gust_record(small_model(), n=400_000, seed=5)
     assert np.array_equal(lg.inputs["w_gust_mps"], rec.w[: lg.samples])
     assert np.array_equal(lg.outputs["accel_g"], rec.y[: lg.samples, 3])
@@ -211,9 +232,180 @@ def test_a_log_cut_at_any_byte_is_a_truncation_not_damage(tmp_path):
     # as an incomplete log whose samples equal the original's prefix (never "damaged").
     m = small_model()
     rec = gust_record(m, n=6000, seed=2)
+    from mcap.reader import make_reader
+
     raw = write(tmp_path / "full.mcap", m, rec, "gust-csv", block_rows=1000).read_bytes()
+    with open(tmp_path / "full.mcap", "rb") as fh:
+        chunk_ends = [c.chunk_start_offset + c.chunk_length for c in make_reader(fh).get_summary().chunk_indexes]
+    assert len(chunk_ends) == 6
     cut_file = tmp_path / "cut.mcap"
     for cut in range(len(raw) // 4, len(raw), max(1, len(raw) // 150)):
         cut_file.write_bytes(raw[:cut])
         lg = read_run_log(cut_file)
         assert np.array_equal(lg.inputs["w_gust_mps"], rec.w[: lg.samples]), cut
+        assert lg.recovered and lg.samples == 1000 * sum(end <= cut for end in chunk_ends), cut
+        if cut % 10 == 0:
+            assert mcap_recovered_rows(cut_file) == lg.samples, cut
+
+
+# --------------------------------------------------------------------------- MCAP framing, via mcap's readers
+
+
+def _mcap_blocks(messages, n_col):
+    """Return the float64 rows of the /machgust/f64 messages among mcap's (schema, channel, message)."""
+    rows = []
+    for _, ch, msg in messages:
+        if ch.topic == BLOCK_TOPIC:
+            i0, k = np.frombuffer(msg.data[:16], "<u8")
+            assert int(i0) == sum(len(r) for r in rows) and msg.sequence == len(rows)
+            rows.append(np.frombuffer(msg.data, "<f8", offset=16).reshape(int(k), n_col))
+    return np.concatenate(rows) if rows else np.zeros((0, n_col))
+
+
+@pytest.mark.parametrize("compression", ["none", "lz4"])
+def test_mcap_readers_read_the_log_with_a_consistent_summary(tmp_path, compression):
+    import io
+    import struct
+
+    import lz4.frame
+    from mcap.reader import NonSeekingReader, SeekingReader, make_reader
+    from mcap.records import Chunk, MessageIndex
+    from mcap.stream_reader import StreamReader
+
+    m = small_model()
+    n, every, block = 2345, 7, 300
+    rec = gust_record(m, n=n)
+    path = write(tmp_path / "s.mcap", m, rec, "gust-csv", block_rows=block, json_every=every, compression=compression)
+    raw = path.read_bytes()
+    data = np.column_stack([rec.t, rec.w, rec.y])
+    n_blocks, n_json = -(-n // block), -(-n // every)
+    summary_start, summary_offset_start = struct.unpack_from("<QQ", raw, len(raw) - 8 - 20)
+    data_end = summary_start - 13  # the Data End record (opcode, length 4, CRC) ends the data section
+    assert raw[data_end] == 0x0F and raw[summary_offset_start] == 0x0E and raw[-8 - 29] == 0x02
+    with open(path, "rb") as fh:
+        reader = make_reader(fh)
+        assert isinstance(reader, SeekingReader)
+        s = reader.get_summary()
+        topics = {c.topic: c.id for c in s.channels.values()}
+        st = s.statistics
+        assert st.chunk_count == len(s.chunk_indexes) == n_blocks and st.metadata_count == 1
+        assert st.schema_count == len(s.schemas) == 3 and st.channel_count == len(s.channels) == 4
+        assert st.channel_message_counts[topics[BLOCK_TOPIC]] == n_blocks
+        for topic in ("/gust", "/outputs", "/modal"):
+            assert st.channel_message_counts[topics[topic]] == n_json
+        assert st.message_count == n_blocks + 3 * n_json and st.message_start_time == 0
+        assert st.message_end_time == round(rec.t[(n - 1) // every * every] * 1e9)
+        assert [mi.name for mi in s.metadata_indexes] == ["machgust"]
+        mi = s.metadata_indexes[0]
+        assert raw[mi.offset] == 0x0C and struct.unpack_from("<Q", raw, mi.offset + 1)[0] + 9 == mi.length
+        # Chunk indexes point at the chunks and at their message indexes.
+        for ci in s.chunk_indexes:
+            op, length = struct.unpack_from("<BQ", raw, ci.chunk_start_offset)
+            assert op == 0x06 and length + 9 == ci.chunk_length
+            assert ci.compression == ("" if compression == "none" else "lz4")
+            total = 0
+            for cid, off in ci.message_index_offsets.items():
+                op, length = struct.unpack_from("<BQ", raw, off)
+                assert op == 0x07 and struct.unpack_from("<H", raw, off + 9)[0] == cid
+                total += 9 + length
+            assert total == ci.message_index_length
+            assert ci.chunk_start_offset + ci.chunk_length + total in [c.chunk_start_offset for c in s.chunk_indexes
+                                                                       ] + [data_end]
+        msgs = list(reader.iter_messages(log_time_order=False))  # file order
+        assert [x.log_time for _, _, x in msgs] == sorted(x.log_time for _, _, x in msgs)
+        assert np.array_equal(_mcap_blocks(msgs, data.shape[1]), data)
+        assert [x.name for x in reader.iter_metadata()] == ["machgust"]
+    # The streaming reader (what recovery uses) reads the same messages, with CRCs checked.
+    stream = NonSeekingReader(io.BytesIO(raw), validate_crcs=True)
+    assert np.array_equal(_mcap_blocks(list(stream.iter_messages()), data.shape[1]), data)
+    # Every message index entry points at a message of its channel and log_time in its chunk.
+    records = list(StreamReader(io.BytesIO(raw), emit_chunks=True, validate_crcs=True).records)
+    chunk, checked = None, 0
+    for r in records:
+        if isinstance(r, Chunk):
+            chunk = r.data if r.compression == "" else lz4.frame.decompress(r.data)
+            assert len(chunk) == r.uncompressed_size
+        elif isinstance(r, MessageIndex):
+            for log_time, off in r.records:
+                op, _, cid, _, t = struct.unpack_from("<BQHIQ", chunk, off)
+                assert (op, cid, t) == (0x05, r.channel_id, log_time)
+                checked += 1
+    assert checked == n_blocks + 3 * n_json
+    # The JSON messages carry the sample they come from (sequence = sample index).
+    for _, ch, msg in msgs:
+        if ch.topic == "/gust":
+            assert msg.log_time == round(rec.t[msg.sequence] * 1e9) and msg.sequence % every == 0
+            assert abs(json.loads(msg.data)["w_gust_mps"] - rec.w[msg.sequence]) <= 5e-9 * abs(rec.w[msg.sequence])
+
+
+def test_json_values_are_rounded_to_9_significant_digits(tmp_path):
+    from mcap.reader import make_reader
+
+    special = [0.0, -0.0, 1.0, -1.0, 999999999.5, 9.999999995e5, 9.9999999949e5, 1e-300, 5e-324,
+               2.2250738585072014e-308, -1.7976931348623157e308, 1e22, 1e23, 0.1, 123456789.0, 1.5e-7, 99.99999999]
+    rng = np.random.default_rng(3)
+    random = rng.choice([-1, 1], 4000) * 10.0 ** rng.uniform(-320, 308, 4000)
+    values = np.concatenate([special, random])
+    k = values.size // 2 + 1
+    y = np.resize(values, (4, k)).T.copy()  # every value in some output column
+    m = small_model()
+    write(tmp_path / "v.mcap", m, Record(np.arange(k) * DT, np.zeros(k), y), "gust-csv", block_rows=1000)
+    got = {}
+    with open(tmp_path / "v.mcap", "rb") as fh:
+        for _, _ch, msg in make_reader(fh).iter_messages(topics=["/outputs", "/modal"]):
+            text = msg.data.decode()
+            body = json.loads(text)
+            for name, v in body.items():
+                if name != "timestamp":
+                    field_text = text.split(f'"{name}":')[1][:16]
+                    got[(msg.sequence, name)] = (v, field_text)
+    names = m.output_names
+    checked = 0
+    for i in range(k):
+        for j, name in enumerate(names):
+            x = y[i, j]
+            v, txt = got[(i, name)]
+            mant, exp = txt.split("e")
+            assert len(txt) == 16 and txt[0] in " -" and len(mant.strip(" -")) == 10 and len(exp) == 4
+            assert float(txt) == v
+            e = int(exp)
+            assert abs(v - x) <= 0.5 * 10.0 ** (e - 8) * (1 + 1e-6), (x, txt)
+            if x in special or x == 0:
+                ref_m, ref_e = f"{x:.8e}".split("e")
+                assert (mant.strip(), e) == (ref_m.lstrip("+"), int(ref_e)) or x == 0, (x, txt)
+            checked += 1
+    assert checked == 4 * k
+    assert got[(special.index(999999999.5) % k, names[special.index(999999999.5) // k])][1] == " 1.00000000e+009"
+
+
+def test_reads_a_log_written_by_the_mcap_writer(tmp_path):
+    # Logs written before machgust framed MCAP itself came from mcap's Writer (channels inside
+    # LZ4 chunks); the reader still takes them.
+    from mcap.reader import make_reader
+    from mcap.writer import CompressionType, Writer
+
+    m = small_model()
+    rec = gust_record(m, n=1000)
+    ours = read_run_log(write(tmp_path / "ours.mcap", m, rec, "gust-csv", block_rows=250))
+    data = np.column_stack([rec.t, rec.w, rec.y])
+    with open(tmp_path / "theirs.mcap", "wb") as fh:
+        w = Writer(fh, chunk_size=1 << 40, compression=CompressionType.LZ4)
+        w.start(profile="machgust", library="test")
+        w.add_metadata("machgust", ours.metadata)
+        sid = w.register_schema(name="machgust.Gust", encoding="jsonschema", data=b'{"type":"object"}')
+        gust = w.register_channel("/gust", message_encoding="json", schema_id=sid)
+        block = w.register_channel(BLOCK_TOPIC, message_encoding="machgust-f64", schema_id=0)
+        for b, i0 in enumerate(range(0, 1000, 400)):
+            rows = data[i0 : i0 + 400]
+            for i in range(i0, i0 + len(rows)):
+                t = round(rec.t[i] * 1e9)
+                w.add_message(gust, log_time=t, data=json.dumps({"w_gust_mps": rec.w[i]}).encode(), publish_time=t)
+            w.add_message(block, log_time=round(rec.t[i0] * 1e9), data=np.array([i0, len(rows)], "<u8").tobytes()
+                          + rows.tobytes(), publish_time=round(rec.t[i0] * 1e9), sequence=b)
+            w.flush()
+        w.finish()
+    with open(tmp_path / "theirs.mcap", "rb") as fh:
+        assert make_reader(fh).get_summary().statistics.chunk_count == 3
+    theirs = read_run_log(tmp_path / "theirs.mcap")
+    assert not theirs.recovered and theirs.samples == 1000
+    assert np.array_equal(theirs.t, rec.t) and np.array_equal(theirs.outputs["accel_g"], rec.y[:, 3])

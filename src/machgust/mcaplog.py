@@ -2,27 +2,49 @@
 
 File layout (one ``.mcap`` file per run, MCAP profile ``machgust``, chunks uncompressed or LZ4)
 ---------------------------------------------------------------------------------------------
-- Metadata record ``machgust`` (written first, before any data): ``format`` (``machgust-run-log/1``),
+The file is written by :class:`machgust.mcap_fast.McapWriter` (the framing follows the MCAP
+specification; the ``mcap`` package's seeking and streaming readers read it)::
+
+    <magic> Header
+    Metadata "machgust"; Schema ×3; Channel ×4          (outside chunks, before any data)
+    Chunk, Message Index × (channels in it)            (one per block of ``block_rows`` samples)
+    …
+    Data End; summary: Schema, Channel, Statistics, Chunk Index, Metadata Index;
+    Summary Offset per group; Footer <magic>
+
+- Metadata record ``machgust``: ``format`` (``machgust-run-log/1``),
   ``scenario_text`` (the scenario file's full text), ``scenario_name``, ``scenario_source``,
-  ``seed``, ``dt_s`` (``repr`` of the float, exact), ``kind`` (``turbulence`` | ``discrete-gust`` |
-  ``gust-csv``), ``model_sha256`` (:meth:`DiscreteModel.digest`), ``versions`` (JSON: machgust,
+  ``seed``, ``dt_s`` (``repr`` of the float, exact), ``kind`` (one of :data:`KINDS`),
+  ``model_sha256`` (:meth:`DiscreteModel.digest`), ``versions`` (JSON: machgust,
   numpy, scipy, mcap, python), ``columns`` (JSON list of the float64 block columns),
   ``input_names``/``output_names``/``output_units`` (JSON), ``samples`` (planned total),
   ``x0`` and ``w_history`` (hex of the little-endian float64 initial state and gust delay line,
   oldest first), ``segment_starts`` (JSON: sample indices where the model restarts from rest, one
   per 1-cos gust of a sweep), ``json_every`` and ``extra`` (JSON: caller's metadata, e.g. ``rms_psd``).
 - JSON channels Foxglove plots (schema encoding ``jsonschema``, message encoding ``json``, each message
-  ``{"timestamp": {"sec", "nsec"}, <name>: value, …}``, ``log_time`` = run time in ns from 0):
-  ``/gust`` (the external inputs, ``w_gust_mps`` first), ``/outputs`` (the loads and accelerations:
-  every output not starting with ``q_``) and ``/modal`` (the ``q_*`` modal coordinates). They carry
-  every ``json_every``-th sample (1 = all; values as Python ``repr``, i.e. exact decimal round trip).
+  ``{"timestamp": {"sec", "nsec"}, <name>: value, …}``, ``log_time`` = ``publish_time`` = run time in
+  ns from 0, ``sequence`` = sample index): ``/gust`` (the external inputs, ``w_gust_mps`` first),
+  ``/outputs`` (the loads and accelerations: every output not starting with ``q_``) and ``/modal``
+  (the ``q_*`` modal coordinates). They carry every ``json_every``-th sample (1 = all). Their fields
+  have a fixed width (``sec`` and ``nsec`` right-aligned with spaces); values are for display:
+  **rounded to 9 significant digits** (``' 1.23456789e+002'``: within half a unit of the 9th digit,
+  relative error ≤ 5e-9, enough to restore a float32). The exact numbers are in the float64 blocks.
 - Channel ``/machgust/f64`` (message encoding ``machgust-f64``, no schema): the exact data, every
   sample. One message per block of rows: 16-byte header ``<QQ`` (index of the first sample, number of
-  rows) followed by the rows, float64 little-endian, C order, columns ``["t_s", *inputs, *outputs]``.
+  rows) followed by the rows, float64 little-endian, C order, columns ``["t_s", *inputs, *outputs]``;
+  ``log_time`` = time of the block's first sample, ``sequence`` = block number.
 
-Each block (its JSON messages, then its float64 message) is closed as one chunk and written to the
-operating system before the next block is encoded, so a writer killed with SIGKILL leaves a file
-whose complete chunks read back; :func:`read_run_log` says how many samples it recovered.
+Each chunk holds one block: first its float64 message, then the block's JSON messages in time order
+(``/gust``, ``/outputs``, ``/modal`` at each logged sample), so the file is in log_time order (for a
+record whose t rises, as every run's does). A chunk and its message indexes are handed to the
+operating system in one call (``os.writev``) before the next chunk, so a writer killed with SIGKILL
+leaves a file whose complete chunks read back; :func:`read_run_log` says how many samples it
+recovered. Each chunk carries the CRC-32 of its records (the Data End's data-section CRC is 0, "not
+available", as the ``mcap`` package writes by default); the file is fsync'ed when complete.
+
+Reading (:func:`read_run_log`) walks the records itself (:func:`machgust.mcap_fast.scan`), checks
+each chunk's CRC and takes only the float64 blocks; it reads older logs written with the ``mcap``
+package's ``Writer`` too.
 
 Replay (:func:`replay`) rebuilds the model from the logged scenario text and dt, compares its digest
 with the logged one, and repeats the original arithmetic on the logged inputs: a turbulence run is
@@ -33,13 +55,15 @@ per segment (from rest; the first segment after ``Stepper.reset(x0, w_history)``
 
 from __future__ import annotations
 
+import functools
 import json
 import logging
 import os
 import struct
 import sys
+import zlib
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +71,25 @@ import numpy as np
 
 from .discrete import DiscreteModel, Stepper, simulate_lti
 from .errors import InputError, MachgustError
+from .mcap_fast import (
+    MAGIC,
+    MESSAGE_HEADER,
+    OP_CHANNEL,
+    OP_CHUNK,
+    OP_DATA_END,
+    OP_FOOTER,
+    OP_MESSAGE,
+    OP_METADATA,
+    Damaged,
+    JsonChannel,
+    McapWriter,
+    RowLayout,
+    Truncated,
+    chunk_records,
+    read_string,
+    read_string_map,
+    scan,
+)
 from .timeseries import Record
 
 log = logging.getLogger(__name__)
@@ -55,7 +98,7 @@ FORMAT = "machgust-run-log/1"
 METADATA_NAME = "machgust"
 BLOCK_TOPIC = "/machgust/f64"
 BLOCK_ENCODING = "machgust-f64"
-KINDS = ("turbulence", "discrete-gust", "gust-csv")
+KINDS = ("turbulence", "discrete-gust", "gust-csv", "cosim")
 _HEADER = struct.Struct("<QQ")
 
 
@@ -104,7 +147,12 @@ class RunLog:
 
 
 def package_versions() -> dict[str, str]:
-    """Return the versions of the packages a run's numbers depend on."""
+    """Return the versions of the packages a run's numbers depend on (looked up once per process)."""
+    return dict(_package_versions())
+
+
+@functools.cache
+def _package_versions() -> dict[str, str]:
     from importlib.metadata import PackageNotFoundError, version
 
     out = {"python": sys.version.split()[0]}
@@ -126,13 +174,6 @@ def _schema(title: str, names: Sequence[str]) -> bytes:
     return json.dumps({"title": title, "type": "object", "properties": props}).encode()
 
 
-def _json_lines(sec: np.ndarray, nsec: np.ndarray, cols: np.ndarray, names: Sequence[str]) -> list[bytes]:
-    """Return one JSON message per row: a pre-built %-template filled with Python floats (repr)."""
-    template = '{"timestamp":{"sec":%d,"nsec":%d}' + "".join(f',"{n}":%r' for n in names) + "}"
-    rows = zip(sec.tolist(), nsec.tolist(), *cols.T.tolist(), strict=True)
-    return [(template % r).encode() for r in rows]
-
-
 def write_run_log(path: str | os.PathLike[str], *, scenario_text: str, scenario_name: str, seed: int | None,
                   dt_s: float, model: DiscreteModel, record: Record, inputs: Mapping[str, np.ndarray],
                   kind: str, extra_metadata: Mapping[str, Any] | None = None, scenario_source: str = "",
@@ -150,15 +191,13 @@ def write_run_log(path: str | os.PathLike[str], *, scenario_text: str, scenario_
     segment_starts : samples where the model restarts from rest (gust sweeps); starts with 0.
     json_every : decimation of the JSON channels (the float64 blocks keep every sample).
     block_rows : samples per chunk (the unit of crash recovery).
-    compression : ``"none"`` or ``"lz4"``.
+    compression : ``"none"`` (the default: fastest) or ``"lz4"`` (LZ4 frames, about half the size).
 
     Raises
     ------
     InputError
         On inconsistent shapes, non-finite values, an unknown kind, or an existing ``path``.
     """
-    from mcap.writer import CompressionType, Writer
-
     target = Path(path)
     y = np.asarray(record.y, float)
     n = y.shape[0]
@@ -170,10 +209,16 @@ def write_run_log(path: str | os.PathLike[str], *, scenario_text: str, scenario_
     unknown = set(inputs) - set(model.input_names)
     if unknown:
         raise InputError(f"inputs: {sorted(unknown)} are not inputs of the model {model.input_names}")
-    u = np.column_stack([np.asarray(inputs.get(nm, np.zeros(n)), float).reshape(n) for nm in model.input_names])
-    data = np.column_stack([np.asarray(record.t, float), u, y])
-    if not np.all(np.isfinite(data)):
+    data = np.empty((n, 1 + len(model.input_names) + y.shape[1]), "<f8")  # C order: the float64 blocks
+    data[:, 0] = record.t
+    for j, nm in enumerate(model.input_names):
+        data[:, 1 + j] = np.asarray(inputs.get(nm, np.zeros(n)), float).reshape(n)
+    data[:, 1 + len(model.input_names) :] = y
+    if not np.isfinite(data).all():
         raise InputError(f"{target}: the record holds NaN or inf; a run log takes finite values only")
+    if n and data[:, 0].min() < 0:
+        raise InputError(f"record: t reaches {data[:, 0].min()} s; a run log's times are ≥ 0 (MCAP log_time is "
+                         "unsigned)")
     if json_every < 1 or block_rows < 1:
         raise InputError(f"json_every {json_every} and block_rows {block_rows} must be ≥ 1")
     x0 = np.zeros(model.n_states) if x0 is None else np.asarray(x0, float)
@@ -183,15 +228,15 @@ def write_run_log(path: str | os.PathLike[str], *, scenario_text: str, scenario_
     starts = [int(s) for s in segment_starts]
     if not starts or starts[0] != 0 or sorted(set(starts)) != starts or starts[-1] >= max(n, 1):
         raise InputError(f"segment_starts: {starts} must rise strictly from 0 and stay below {n}")
-    comp = {"none": CompressionType.NONE, "lz4": CompressionType.LZ4}.get(compression)
-    if comp is None:
+    if compression not in ("none", "lz4"):
         raise InputError(f"compression: {compression!r} is not 'none' or 'lz4'")
 
+    versions = package_versions()
     columns = ["t_s", *model.input_names, *model.output_names]
     meta = {
         "format": FORMAT, "scenario_name": scenario_name, "scenario_source": scenario_source,
         "scenario_text": scenario_text, "seed": "" if seed is None else str(int(seed)), "dt_s": repr(float(dt_s)),
-        "kind": kind, "model_sha256": model.digest(), "versions": json.dumps(package_versions()),
+        "kind": kind, "model_sha256": model.digest(), "versions": json.dumps(versions),
         "columns": json.dumps(columns), "input_names": json.dumps(list(model.input_names)),
         "output_names": json.dumps(list(model.output_names)),
         "output_units": json.dumps(list(model.output_units)), "samples": str(n), "x0": _hex(x0),
@@ -204,45 +249,51 @@ def write_run_log(path: str | os.PathLike[str], *, scenario_text: str, scenario_
     groups = [("/gust", "machgust.Gust", list(range(1, 1 + n_in))),
               ("/outputs", "machgust.Outputs", [1 + n_in + i for i in loads]),
               ("/modal", "machgust.Modal", [1 + n_in + i for i in modal])]
-    t_ns = np.round(data[:, 0] * 1e9).astype(np.int64)
+    t_ns = np.rint(data[:, 0] * 1e9).astype(np.int64)
     try:
-        fh = open(target, "xb")  # noqa: SIM115  (closed below; a log is never written over)
+        fh = open(target, "xb", buffering=0)  # noqa: SIM115  (closed below; a log is never written over)
     except FileExistsError:
         raise InputError(f"{target}: already exists; not overwriting it") from None
     except OSError as exc:
         raise InputError(f"{target}: cannot write: {exc.strerror or exc}") from None
     with fh:
-        # Chunks close only at our flush(): one chunk per block, so chunk = unit of recovery.
-        w = Writer(fh, chunk_size=1 << 40, compression=comp)
-        w.start(profile="machgust", library=f"machgust {package_versions()['machgust']}")
+        fd = fh.fileno()
+        w = McapWriter(fd, profile="machgust", library=f"machgust {versions['machgust']}", compression=compression)
         w.add_metadata(METADATA_NAME, meta)
         chans = []
         for topic, title, cols in groups:
             if cols:
-                sid = w.register_schema(name=title, encoding="jsonschema",
-                                        data=_schema(title, [columns[c] for c in cols]))
-                chans.append((w.register_channel(topic, message_encoding="json", schema_id=sid), cols))
-        block_id = w.register_channel(BLOCK_TOPIC, message_encoding=BLOCK_ENCODING, schema_id=0,
-                                      metadata={"columns": meta["columns"], "layout": "<QQ header, <f8 rows"})
-        fh.flush()
-        seq = 0
-        for i0 in range(0, n, block_rows):
-            i1 = min(n, i0 + block_rows)
-            pick = np.arange(-(-i0 // json_every) * json_every, i1, json_every)
-            ns = t_ns[pick]
-            sec, nsec = np.divmod(ns, 1_000_000_000)
-            for cid, cols in chans:
-                msgs = _json_lines(sec, nsec, data[pick][:, cols], [columns[c] for c in cols])
-                for k, i, msg in zip(ns.tolist(), pick.tolist(), msgs, strict=True):
-                    w.add_message(cid, log_time=k, data=msg, publish_time=k, sequence=i)
-            payload = _HEADER.pack(i0, i1 - i0) + np.ascontiguousarray(data[i0:i1], "<f8").tobytes()
-            w.add_message(block_id, log_time=int(t_ns[i0]), data=payload, publish_time=int(t_ns[i0]),
-                          sequence=seq)
-            seq += 1
-            w.flush()
+                names = tuple(columns[c] for c in cols)
+                sid = w.add_schema(title, "jsonschema", _schema(title, names))
+                chans.append(JsonChannel(w.add_channel(topic, "json", sid), names, tuple(cols)))
+        block_id = w.add_channel(BLOCK_TOPIC, BLOCK_ENCODING, 0,
+                                 {"columns": meta["columns"], "layout": "<QQ header, <f8 rows"})
+        layout = RowLayout(chans, sec_width=len(str(int(t_ns.max()) // 1_000_000_000)) if n else 1)
+        pick_all = np.arange(0, n, json_every)
+        # JSON rows are built for many blocks at once (numpy works best on long arrays), then
+        # written chunk by chunk: one chunk per block.
+        batch = block_rows * max(1, (1 << 16) * json_every // block_rows)
+        for b0 in range(0, n, batch):
+            b1 = min(n, b0 + batch)
+            k_lo, k_hi = np.searchsorted(pick_all, [b0, b1])
+            pick = pick_all[k_lo:k_hi]
+            rows = layout.rows(pick, t_ns[pick], data[pick]) if chans else None
+            for i0 in range(b0, b1, block_rows):
+                i1 = min(n, i0 + block_rows)
+                k0, k1 = np.searchsorted(pick, [i0, i1])
+                head = MESSAGE_HEADER.pack(OP_MESSAGE, 22 + _HEADER.size + (i1 - i0) * data.shape[1] * 8, block_id,
+                                           i0 // block_rows, int(t_ns[i0]), int(t_ns[i0])) + _HEADER.pack(i0, i1 - i0)
+                records = [head, data[i0:i1]]
+                index = [(block_id, t_ns[i0 : i0 + 1], np.zeros(1, np.int64))]
+                if k1 > k0:
+                    base = len(head) + data[i0:i1].nbytes
+                    records.append(rows[k0:k1])
+                    row_at = base + np.arange(k1 - k0, dtype=np.int64) * layout.width
+                    index += [(ch.channel_id, t_ns[pick[k0:k1]], row_at + off)
+                              for ch, off in zip(chans, layout.offsets, strict=True)]
+                w.write_chunk(records, index)
         w.finish()
-        fh.flush()
-        os.fsync(fh.fileno())
+        os.fsync(fd)
     return target
 
 
@@ -258,6 +309,62 @@ def turbulence_start(js, seed: int) -> tuple[np.ndarray, np.ndarray]:
 # --------------------------------------------------------------------------- reading
 
 
+@dataclass
+class _ReadState:
+    meta: dict[str, str] | None = None
+    block_channel: int | None = None
+    n_col: int = 0
+    blocks: list[np.ndarray] = field(default_factory=list)
+    next_row: int = 0
+    finished: bool = False
+
+    def message(self, buf: memoryview, body: int, end: int) -> None:
+        (channel,) = struct.unpack_from("<H", buf, body)
+        if channel != self.block_channel or self.meta is None:
+            return
+        i0, rows = _HEADER.unpack_from(buf, body + 22)
+        arr = np.frombuffer(buf[body + 22 + _HEADER.size : end], "<f8")
+        if i0 != self.next_row or arr.size != rows * self.n_col:
+            raise Damaged(f"block at sample {i0} of {rows} rows does not follow sample {self.next_row}")
+        self.blocks.append(arr.reshape(rows, self.n_col))
+        self.next_row += rows
+
+    def channel(self, buf: memoryview, body: int) -> None:
+        cid, _ = struct.unpack_from("<HH", buf, body)
+        topic, _ = read_string(buf, body + 4)
+        if topic == BLOCK_TOPIC:
+            self.block_channel = cid
+
+
+def _read_records(buf: memoryview, st: _ReadState) -> None:
+    """Read the records after the magic into ``st``; raise Truncated at a cut, Damaged at damage."""
+    for op, body, end in scan(buf, 8, len(buf), top=True):
+        if op == OP_MESSAGE:
+            st.message(buf, body, end)
+        elif op == OP_CHUNK:
+            inner = chunk_records(buf, body, end)
+            for iop, ib, ie in scan(inner, 0, len(inner), top=False):
+                if iop == OP_MESSAGE:
+                    st.message(inner, ib, ie)
+                elif iop == OP_CHANNEL:
+                    st.channel(inner, ib)
+        elif op == OP_CHANNEL:
+            st.channel(buf, body)
+        elif op == OP_METADATA:
+            name, q = read_string(buf, body)
+            if name == METADATA_NAME:
+                st.meta = read_string_map(buf, q)
+                st.n_col = len(json.loads(st.meta.get("columns", "[]")))
+        elif op == OP_DATA_END:
+            (crc,) = struct.unpack_from("<I", buf, body)
+            if crc and zlib.crc32(buf[: body - 9]) != crc:
+                raise Damaged("the CRC-32 of the data section does not match its Data End record")
+        elif op == OP_FOOTER:
+            st.finished = True
+            return
+    raise Truncated("the file ends before its footer")
+
+
 def read_run_log(path: str | os.PathLike[str], *, allow_corrupt: bool = False) -> RunLog:
     """Return the run log at ``path``, everything up to its last complete chunk.
 
@@ -271,43 +378,23 @@ def read_run_log(path: str | os.PathLike[str], *, allow_corrupt: bool = False) -
         If the file is missing, not a machgust MCAP log, or damaged; the message says how many
         samples (and seconds) before the damage are readable.
     """
-    from mcap.exceptions import EndOfFile
-    from mcap.records import Channel, Footer, Message, Metadata
-    from mcap.stream_reader import StreamReader
-
     p = Path(path)
     try:
-        fh = open(p, "rb")  # noqa: SIM115
+        raw = p.read_bytes()
     except OSError as exc:
         raise InputError(f"{p}: cannot read the run log: {exc.strerror or exc}") from None
-    meta: dict[str, str] | None = None
-    block_channel = None
-    blocks: list[np.ndarray] = []
-    next_row, finished, problem = 0, False, None
-    with fh:
-        try:
-            for rec in StreamReader(fh, validate_crcs=True).records:
-                if isinstance(rec, Metadata) and rec.name == METADATA_NAME:
-                    meta = dict(rec.metadata)
-                elif isinstance(rec, Channel) and rec.topic == BLOCK_TOPIC:
-                    block_channel = rec.id
-                elif isinstance(rec, Message) and rec.channel_id == block_channel and meta is not None:
-                    i0, rows = _HEADER.unpack_from(rec.data)
-                    arr = np.frombuffer(rec.data, "<f8", offset=_HEADER.size)
-                    n_col = len(json.loads(meta["columns"]))
-                    if i0 != next_row or arr.size != rows * n_col:
-                        raise ValueError(f"block at sample {i0} of {rows} rows does not follow sample {next_row}")
-                    blocks.append(arr.reshape(rows, n_col))
-                    next_row += rows
-                elif isinstance(rec, Footer):
-                    finished = True
-        except EndOfFile:
-            pass
-        except Exception as exc:  # noqa: BLE001  (any decoding failure of a damaged file: say so)
-            # A writer killed mid-record leaves a file that ends inside a record: the reader fails
-            # exactly at the end of the file. That is a truncation, not damage.
-            if fh.tell() < p.stat().st_size:
-                problem = f"{type(exc).__name__}: {exc}"
+    buf = memoryview(raw)
+    state = _ReadState()
+    problem = None
+    try:
+        if bytes(buf[:8]) != MAGIC:
+            raise (Truncated if MAGIC.startswith(bytes(buf[:8])) else Damaged)("no MCAP magic at the start")
+        _read_records(buf, state)
+    except Truncated:
+        pass  # a writer stopped mid-record: everything before that record is good
+    except (Damaged, struct.error, UnicodeDecodeError, ValueError, KeyError) as exc:
+        problem = f"{type(exc).__name__}: {exc}"
+    meta, blocks, next_row, finished = state.meta, state.blocks, state.next_row, state.finished
     if meta is None or meta.get("format") != FORMAT:
         why = problem or "no 'machgust' metadata record"
         raise InputError(f"{p}: not a readable machgust run log ({why}); 0 samples recovered")
@@ -403,3 +490,71 @@ def replay(path: str | os.PathLike[str], model: DiscreteModel | None = None) -> 
         return result
     result.update(compare(lg, rerun(lg, model), names))
     return result
+
+
+# --------------------------------------------------------------------------- bench
+
+
+def bench_logging(scenario, *, duration_s: float = 600.0, dt_s: float = 0.005, seed: int = 0, repeats: int = 5,
+                  replay_log: bool = True) -> dict[str, Any]:
+    """Return the cost of the run log of a turbulence run (``machgust simulate --log``'s path).
+
+    Simulates ``duration_s`` at ``dt_s`` with :func:`~machgust.timeseries.simulate_turbulence` (the
+    default fitted filter) and writes its log as ``simulate`` does (JSON channels every
+    :data:`~machgust.simulate_cli.LOG_JSON_EVERY`-th sample), each ``repeats`` times into a temporary
+    folder: medians of wall and CPU (process) seconds of both, the logging overhead relative to the
+    simulation, the log's size, then (``replay_log``) the time to read the log and to replay it
+    (model rebuilt from the logged scenario, as ``machgust replay`` does).
+    """
+    import statistics
+    import tempfile
+    import time
+
+    from .simulate_cli import LOG_JSON_EVERY, build_time_model
+    from .timeseries import joint_system, simulate_turbulence
+    from .turbulence import discretize_filter, turbulence_filter
+
+    tm = build_time_model(scenario, dt_s=dt_s)
+    dm, turb = tm.discrete, tm.turbulence
+    kind = "dryden" if turb.spectrum == "dryden" else "von_karman"
+    filt = discretize_filter(turbulence_filter(kind, turb.sigma_w_mps, turb.scale_m, scenario.flight.velocity_mps),
+                             dm.dt_s)
+    js = joint_system(dm, filt)
+    n = int(round(duration_s / dm.dt_s))
+    x0, hist = turbulence_start(js, seed)
+
+    def timed(fn):
+        w0, c0 = time.perf_counter(), time.process_time()
+        out = fn()
+        return out, time.perf_counter() - w0, time.process_time() - c0
+
+    sim_wall, sim_cpu, log_wall, log_cpu = [], [], [], []
+    with tempfile.TemporaryDirectory(prefix="machgust-bench-log-") as folder:
+        rec = simulate_turbulence(dm, filt, js, n, np.random.default_rng(seed))  # warm-up
+        path = None
+        for k in range(repeats):
+            rec, w, c = timed(lambda: simulate_turbulence(dm, filt, js, n, np.random.default_rng(seed)))
+            sim_wall.append(w)
+            sim_cpu.append(c)
+            path = Path(folder) / f"run{k}.mcap"
+            _, w, c = timed(lambda p=path, rec=rec: write_run_log(
+                p, scenario_text=scenario.text, scenario_name=scenario.name, seed=seed, dt_s=dm.dt_s, model=dm,
+                record=rec, inputs={"w_gust_mps": rec.w}, kind="turbulence", scenario_source=scenario.source,
+                x0=x0, w_history=hist, json_every=LOG_JSON_EVERY))
+            log_wall.append(w)
+            log_cpu.append(c)
+        out: dict[str, Any] = {
+            "duration_s": duration_s, "dt_s": dm.dt_s, "samples": n, "json_every": LOG_JSON_EVERY,
+            "repeats": repeats, "simulation_s": statistics.median(sim_wall),
+            "simulation_cpu_s": statistics.median(sim_cpu), "logging_s": statistics.median(log_wall),
+            "logging_cpu_s": statistics.median(log_cpu), "log_bytes": path.stat().st_size if path else 0,
+            "simulation_s_all": sim_wall, "logging_s_all": log_wall,
+        }
+        out["overhead"] = out["logging_s"] / out["simulation_s"]
+        out["goal_overhead"] = 0.5
+        if replay_log and path is not None:
+            _, out["read_s"], _ = timed(lambda: read_run_log(path))
+            r, out["replay_s"], _ = timed(lambda: replay(path))
+            out["replay_identical"] = r["identical"]
+            out["goal_replay_s"] = 3.0
+    return out
