@@ -232,3 +232,13 @@ def test_bad_minimum_state_and_flight_inputs():
         rfa_time.roger_state_space(fit, 1.0, -3.0)
     with pytest.raises(InputError, match="target_max_rel_error"):
         rfa.minimum_state_for_target(q, k, 0.0)
+
+
+def test_optimised_lags_stay_within_their_bounds():
+    # A column that is a pure rate (Q = p) fitted without A1 pulls a lag towards infinity
+    # (γ p/(p + γ) → p); the optimised lags must still respect FitOptions.lag_bounds_rel.
+    k = np.linspace(0.0, 1.2, 30)
+    q = (1j * k)[:, None, None] * np.ones((1, 1, 1))
+    fit = rfa.fit_roger(q, k, n_lags=3, optimize_lags=True, no_a1=np.array([True]))
+    assert np.all(fit.lags <= rfa.FitOptions().lag_bounds_rel[1] * k[-1] * (1 + 1e-12))
+    assert np.all(fit.lags >= rfa.FitOptions().lag_bounds_rel[0] * k[-1] * (1 - 1e-12))

@@ -329,8 +329,13 @@ def _optimise_roger_lags(q, k, starts, wk, we, no_a2, options: FitOptions) -> np
     lb = np.r_[lo, np.full(n - 1, np.log(options.min_lag_ratio))]
     ub = np.r_[hi, np.full(n - 1, hi - lo)]
 
+    top = np.exp(hi)
+
+    def lags_of(theta):  # the cumulative ratios could carry the last lags past the upper bound: cap them
+        return np.minimum(np.exp(np.cumsum(theta)), top)
+
     def resid(theta):
-        return (_roger_at(q, k, np.exp(np.cumsum(theta)), wk, no_a2)[1] * we).ravel()
+        return (_roger_at(q, k, lags_of(theta), wk, no_a2)[1] * we).ravel()
 
     best = None
     for start in starts:
@@ -340,7 +345,7 @@ def _optimise_roger_lags(q, k, starts, wk, we, no_a2, options: FitOptions) -> np
         log.debug("roger lags from %s: cost %.3e after %d evaluations", start, sol.cost, sol.nfev)
         if best is None or sol.cost < best.cost:
             best = sol
-    return np.exp(np.cumsum(best.x))
+    return lags_of(best.x)
 
 
 def fit_roger(
