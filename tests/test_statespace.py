@@ -359,3 +359,24 @@ def test_compiled_step_equals_the_python_step():
     w = np.random.default_rng(2).standard_normal(300)
     assert_allclose([fast.step([x]) for x in w], [slow.step([x]) for x in w], rtol=1e-13, atol=1e-15)
     assert_allclose(fast.state, slow.state, rtol=1e-13, atol=1e-15)
+
+
+def test_beyond_gaf_fraction_is_the_variance_share_above_the_table(sst):
+    # The time model's share of variance above the GAF table's last frequency, checked against an
+    # independent integration on a uniform grid (exact spectrum, continuous model, to Nyquist).
+    from machgust.simulate_cli import _exact_spectrum
+
+    sc, a, tm = sst
+    rms, _, beyond = _exact_spectrum(tm)
+    top = float(tm.continuous.table.k[-1]) * sc.flight.velocity_mps / (2 * math.pi * sc.reference.b_ref_m)
+    assert tm.gaf_top_hz == pytest.approx(top, rel=1e-12)
+    f = np.linspace(1e-4, 0.5 / tm.dt_s, 40001)
+    t = tm.turbulence
+    g = np.abs(tm.continuous.frequency_response(2 * math.pi * f)) ** 2 * turbulence_psd(
+        t.spectrum, 2 * math.pi * f, t.sigma_w_mps, t.scale_m, sc.flight.velocity_mps)[:, None]
+    total = np.trapezoid(g, f, axis=0)
+    above = np.trapezoid(g[f > top], f[f > top], axis=0)
+    assert np.all((beyond >= 0) & (beyond <= 1))
+    assert_allclose(beyond, above / total, atol=5e-3)
+    # and the rms is the whole integral (the low-frequency end below 1e-4 Hz carries nothing)
+    assert_allclose(rms, np.sqrt(total * 2 * math.pi), rtol=5e-3)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import time
 from dataclasses import dataclass
@@ -14,6 +15,10 @@ import numpy as np
 from .errors import InputError, ModelError
 from .schema import FT
 
+log = logging.getLogger(__name__)
+
+BEYOND_GAF_WARN = 0.10  # warn when more of an output's time-domain variance lies beyond the GAF table
+
 
 @dataclass(frozen=True)
 class TimeModel:
@@ -23,6 +28,7 @@ class TimeModel:
     discrete: Any
     turbulence: Any
     dt_s: float
+    gaf_top_hz: float  # where the GAF table ends: the fit is checked up to here, extrapolated beyond
 
 
 def build_time_model(scenario, *, dt_s: float = 0.005, method: str = "roger", n_lags: int = 6,
@@ -56,7 +62,8 @@ def build_time_model(scenario, *, dt_s: float = 0.005, method: str = "roger", n_
                          f"{abs(worst.imag) / (2 * math.pi):.3g} Hz) although the aeroelastic roots are checked "
                          "stable by `machgust psd`; try --lags with one more or one fewer, or --method minimum-state")
     turb = scenario.section("turbulence") or TurbulenceSpec()
-    return TimeModel(ss, discretize(ss, dt_s), turb, float(dt_s))
+    top_hz = float(k[-1]) * fl.velocity_mps / (2 * math.pi * ref.b_ref_m)
+    return TimeModel(ss, discretize(ss, dt_s), turb, float(dt_s), top_hz)
 
 
 # --------------------------------------------------------------------------- fit
@@ -178,9 +185,11 @@ def _log(args, sc, dm, record, kind, *, x0=None, w_history=None, segment_starts=
     return str(path)
 
 
-def _exact_spectrum(tm: TimeModel) -> tuple[np.ndarray, np.ndarray]:
+def _exact_spectrum(tm: TimeModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Return each output's rms and statistical bandwidth B_e [Hz] under the exact spectrum
-    (continuous model, zone delays included), integrated to the Nyquist frequency of dt."""
+    (continuous model, zone delays included), integrated to the Nyquist frequency of dt, and the
+    fraction of that variance from above the end of the GAF table (where the model extrapolates
+    its rational fit; :data:`BEYOND_GAF_WARN`)."""
     from .spectra import turbulence_psd
 
     ss, turb = tm.continuous, tm.turbulence
@@ -191,7 +200,17 @@ def _exact_spectrum(tm: TimeModel) -> tuple[np.ndarray, np.ndarray]:
     f = omega / (2 * math.pi)
     var = np.trapezoid(g, f, axis=0)
     band = var**2 / np.maximum(np.trapezoid(g**2, f, axis=0), 1e-300)
-    return np.sqrt(var), band
+    inside = f <= tm.gaf_top_hz
+    beyond = 1.0 - np.trapezoid(g[inside], f[inside], axis=0) / np.maximum(var, 1e-300)
+    return np.sqrt(var), band, np.clip(beyond, 0.0, 1.0)
+
+
+def _warn_beyond_gaf(tm: TimeModel, names, beyond: np.ndarray) -> None:
+    for name, frac in zip(names, beyond, strict=True):
+        if frac > BEYOND_GAF_WARN:
+            log.warning("%s: %.0f %% of its time-domain variance lies above %.3g Hz, beyond the GAF table, where "
+                        "the rational fit is extrapolated (unchecked); `machgust psd` stops at the table and leaves "
+                        "that band out", name, 100 * frac, tm.gaf_top_hz)
 
 
 def run_simulate(args: argparse.Namespace) -> dict[str, Any]:
@@ -253,7 +272,7 @@ def run_simulate(args: argparse.Namespace) -> dict[str, Any]:
         y, _ = simulate_lti(dm.a, dm.b, dm.c, dm.d, dm.zone_inputs(w, hist), x_lead)
         rec = Record(np.arange(n) * dm.dt_s, w, y)
         x0_log = x_lead
-        rms_p, band = _exact_spectrum(tm)
+        rms_p, band, beyond = _exact_spectrum(tm)
         rms_e = rms_p
     else:
         filt = discretize_filter(turbulence_filter(kind, turb.sigma_w_mps, turb.scale_m, u_inf), dm.dt_s)
@@ -263,7 +282,7 @@ def run_simulate(args: argparse.Namespace) -> dict[str, Any]:
 
         x0_log, hist = turbulence_start(js, args.seed)
         rms_p, band = stationary_rms(js), statistical_bandwidth_hz(js, dm.dt_s)
-        rms_e = _exact_spectrum(tm)[0]
+        rms_e, _, beyond = _exact_spectrum(tm)
     t_sim = time.perf_counter() - t_sim
     rms_t = np.sqrt(np.mean(rec.y**2, axis=0))
     lo, hi = rms_interval(rms_p, band, n * dm.dt_s)
@@ -276,10 +295,12 @@ def run_simulate(args: argparse.Namespace) -> dict[str, Any]:
             nm: {"unit": u, "rms_time": float(rms_t[i]), "rms_psd": float(rms_p[i]), "rms_psd_exact": float(rms_e[i]),
                  "ratio": float(rms_t[i] / rms_p[i]) if rms_p[i] > 0 else None,
                  "ci95": [float(lo[i]), float(hi[i])], "within": bool(lo[i] <= rms_t[i] <= hi[i]),
-                 "peak": float(np.abs(rec.y[:, i]).max())}
+                 "peak": float(np.abs(rec.y[:, i]).max()), "beyond_gaf_fraction": float(beyond[i])}
             for i, (nm, u) in enumerate(zip(names, dm.output_units, strict=True))
         },
+        "gaf_top_hz": tm.gaf_top_hz,
     })
+    _warn_beyond_gaf(tm, names, beyond)
     _write_csv(args.output_csv, rec.t, rec.w, rec.y, names)
     result["log"] = _log(args, sc, dm, rec, "turbulence", x0=x0_log, w_history=hist,
                          extra={"rms_psd": {nm: float(rms_p[i]) for i, nm in enumerate(names)}})
