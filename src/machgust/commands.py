@@ -127,6 +127,17 @@ def run_bench(args: argparse.Namespace) -> dict[str, Any]:
         from .bench import bench_cosim
 
         result["cosim"] = bench_cosim(args.scenario, duration_s=5.0 if args.quick else 20.0)
+        from .mcaplog import bench_logging
+
+        result["logging"] = bench_logging(args.scenario, duration_s=60.0 if args.quick else 600.0,
+                                          repeats=3 if args.quick else 5)
+        from .fmu_bench import bench_fmu
+        from .fmu_export import FmuBuildError
+
+        try:
+            result["fmu"] = bench_fmu(args.scenario, quick=args.quick)
+        except FmuBuildError as exc:  # no C compiler: say so instead of a number
+            result["fmu"] = {"problem": str(exc)}
     return result
 
 
@@ -156,6 +167,16 @@ def human_bench(r: dict[str, Any]) -> str:
         lines.append(f"JSBSim co-simulation at dt {cs['dt_s']:.4g} s: {cs['coupled_steps_per_s']:,.0f} coupled "
                      f"steps/s vs {cs['jsbsim_alone_steps_per_s']:,.0f} JSBSim alone: {100 * cs['ratio']:.0f} % "
                      "(goal ≥ 50 %)")
+    lg = r.get("logging")
+    if lg:
+        lines.append(f"MCAP log of a {lg['duration_s']:g}-s run at {1 / lg['dt_s']:g} Hz: {lg['logging_s']:.3f} s vs "
+                     f"{lg['simulation_s']:.3f} s of simulation: {100 * lg['overhead']:.0f} % (goal ≤ 50 %); "
+                     f"{lg['log_bytes'] / 1e6:.1f} MB; replay {lg.get('replay_s', float('nan')):.2f} s (goal < 3 s)")
+    fm = r.get("fmu")
+    if fm:
+        from .fmu_bench import human_bench_fmu
+
+        lines.append(f"FMU: {fm['problem']}" if "problem" in fm else human_bench_fmu(fm))
     return "\n".join(lines)
 
 
