@@ -380,3 +380,39 @@ def test_beyond_gaf_fraction_is_the_variance_share_above_the_table(sst):
     assert_allclose(beyond, above / total, atol=5e-3)
     # and the rms is the whole integral (the low-frequency end below 1e-4 Hz carries nothing)
     assert_allclose(rms, np.sqrt(total * 2 * math.pi), rtol=5e-3)
+
+
+def test_gaf_element_errors_of_the_delayed_zone_sum():
+    from machgust.statespace import gaf_element_errors
+
+    rng = np.random.default_rng(4)
+    n_k, n_h, n_z, b = 7, 2, 3, 2.0
+    k = np.linspace(0.0, 1.0, n_k)
+    x = np.array([0.5, 2.0, 4.0])
+    q = rng.standard_normal((n_k, n_h, n_h + n_z)) + 1j * rng.standard_normal((n_k, n_h, n_h + n_z))
+    assert_allclose(gaf_element_errors(q, q, k, x, b, n_h), 0.0, atol=0.0)
+    # An error δ on zone 2 of row 1 at one k shows in Q_1g as |δ| / max|Q_1g|, nowhere else.
+    q_fit = q.copy()
+    q_fit[3, 1, n_h + 1] += 0.01
+    e = gaf_element_errors(q, q_fit, k, x, b, n_h)
+    q_g = np.einsum("khz,kz->kh", q[:, :, n_h:], np.exp(-1j * k[:, None] * x[None, :] / b))
+    assert e[1, n_h] == pytest.approx(0.01 / np.abs(q_g[:, 1]).max(), rel=1e-12)
+    assert np.count_nonzero(e) == 1
+
+
+def test_fit_command_json_contract(capsys):
+    assert main(["fit", str(SEED), "--lags", "4", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    for key in ("method", "lags", "n_states", "n_aero_states", "max_rel_error", "rms_rel_error", "elements",
+                "gaf_max_rel_error", "gaf_elements", "stable", "poles"):
+        assert key in r, key
+    assert r["method"] == "roger" and len(r["lags"]) == 4 and r["stable"] is True
+    n_h = max(el["i"] for el in r["elements"]) + 1
+    assert {(el["i"], el["j"]) for el in r["gaf_elements"]} == {(i, j) for i in range(n_h) for j in range(n_h + 1)}
+    assert r["max_rel_error"] == pytest.approx(max(el["max_rel_error"] for el in r["elements"]))
+    assert r["gaf_max_rel_error"] == pytest.approx(max(el["max_rel_error"] for el in r["gaf_elements"]))
+    # the mode columns are the same elements in both lists
+    zone = {(el["i"], el["j"]): el["max_rel_error"] for el in r["elements"]}
+    for el in r["gaf_elements"]:
+        if el["j"] < n_h:
+            assert el["max_rel_error"] == pytest.approx(zone[(el["i"], el["j"])], rel=1e-9, abs=1e-15)

@@ -108,11 +108,18 @@ def compare_fits(table, roger_lags: int = 4) -> dict[str, Any]:
 
 
 def run_fit(args: argparse.Namespace) -> dict[str, Any]:
+    from . import rfa
+    from .statespace import gaf_element_errors
+
     tm = build_time_model(args.scenario, method=args.method, n_lags=args.lags, n_zones=args.zones)
     ss = tm.continuous
     fit = ss.fit
     n_h = ss.table.n_modes
     e = fit.errors.element_max
+    q = ss.table.q[:, :n_h]
+    row_scale = np.abs(q).max(axis=(0, 2))  # the fit is of the rows scaled to their max (fit_aero)
+    q_fit = rfa.evaluate(fit, ss.table.k) * row_scale[None, :, None]
+    e_gaf = gaf_element_errors(q, q_fit, ss.table.k, ss.table.zones.x_ref_m, args.scenario.reference.b_ref_m, n_h)
     poles = ss.poles()
     return {
         "method": args.method,
@@ -124,6 +131,9 @@ def run_fit(args: argparse.Namespace) -> dict[str, Any]:
         "rms_rel_error": fit.errors.rms_rel_error,
         "elements": [{"i": i, "j": j, "max_rel_error": float(e[i, j])} for i in range(e.shape[0])
                      for j in range(e.shape[1])],
+        "gaf_max_rel_error": float(e_gaf.max()),
+        "gaf_elements": [{"i": i, "j": j, "max_rel_error": float(e_gaf[i, j])} for i in range(n_h)
+                         for j in range(n_h + 1)],
         "stable": ss.is_stable(),
         "poles": [{"freq_hz": float(abs(p) / (2 * math.pi)), "damping_ratio": float(-p.real / abs(p))}
                   for p in sorted(poles[poles.imag > 1e-6], key=abs)],
@@ -134,7 +144,10 @@ def run_fit(args: argparse.Namespace) -> dict[str, Any]:
 def human_fit(r: dict[str, Any]) -> str:
     lines = [f"{r['method']} fit, lags {', '.join(f'{g:.4g}' for g in r['lags'])}: {r['n_states']} states "
              f"({r['n_aero_states']} aerodynamic), {r['gust_zones']} gust zones, stable {r['stable']}",
-             f"GAF fit error relative to max|Q_ij|: max {r['max_rel_error']:.4f}, rms {r['rms_rel_error']:.4f}"]
+             f"fit error relative to each element's max (modes and gust zones): max {r['max_rel_error']:.4f}, "
+             f"rms {r['rms_rel_error']:.4f}",
+             f"the aircraft's GAFs [Q_ij | Q_ig] (gust column = zones with their delays): max "
+             f"{r['gaf_max_rel_error']:.4f} of each element's max"]
     lines += [f"  pole {p['freq_hz']:8.3f} Hz  zeta {p['damping_ratio']:.4f}" for p in r["poles"][:8]]
     c = r.get("comparison")
     if c:

@@ -193,6 +193,25 @@ def fit_aero(table: AeroTable, *, b_ref_m: float, velocity_mps: float, method: s
     return FittedAero(aero.d0 * s, aero.d1 * s, aero.d2 * s, aero.c_lag * s, aero.a_lag, aero.b_lag, fits[0])
 
 
+def gaf_element_errors(q: np.ndarray, q_fit: np.ndarray, k: np.ndarray, x_ref_m: np.ndarray, b_ref_m: float,
+                       n_h: int) -> np.ndarray:
+    """Return the fit error of each element of the aircraft's GAF matrix [Q_hj | Q_hg], float (n_h, n_h + 1).
+
+    ``q``, ``q_fit``: complex (n_k, n_h, n_h + n_z), the generalized-force rows of an
+    :class:`AeroTable` and their fit. Mode columns as they are; the gust column Q_hg(k) =
+    Σ_z Q_hz(k) e^{−ik x_z/b} (zones with their delays, as the time model applies them) on both
+    sides. Each error is max_k |fit − Q| / max_k |Q| of that element.
+    """
+    phase = np.exp(-1j * np.asarray(k)[:, None] * np.asarray(x_ref_m)[None, :] / b_ref_m)
+
+    def gaf(m):
+        return np.concatenate([m[:, :, :n_h], np.einsum("khz,kz->kh", m[:, :, n_h:], phase)[:, :, None]], axis=2)
+
+    exact, fitted = gaf(q), gaf(q_fit)
+    scale = np.abs(exact).max(axis=0)
+    return np.abs(fitted - exact).max(axis=0) / np.where(scale > 0, scale, 1.0)
+
+
 def build_state_space(model, table: AeroTable, *, b_ref_m: float, velocity_mps: float, method: str = "roger",
                       n_lags: int = 6, pilot_x_m: float | None = None) -> StateSpaceModel:
     """Fit ``table`` and assemble the continuous free-flying model (see the module docstring)."""
