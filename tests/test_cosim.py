@@ -67,22 +67,23 @@ def _linear_peaks(sst, w, dt):
 
 
 def test_small_one_minus_cosine_gust_matches_the_linear_simulation(sst):
-    # Issue 8 bar: peak loads within 5 % of the standalone linear model on the same gust (measured at
-    # H = 350 ft, dt = 5 ms: cg +2.7 %, pivot shear −1.6 %, bending −1.0 %, torque +1.5 %, tail −0.4 %).
+    # Issue 8 bar: peak loads within 5 % of the standalone linear model on the same gust. Measured at
+    # dt = 5 ms with the implicit exchange: H = 350 ft all within 0.25 %, H = 100 ft within 0.3 % (the
+    # explicit exchange gave 350 ft: cg +2.7 %; 100 ft: cg +9 %, pivot bending +53 %).
     dt = 1.0 / 200.0
-    r = cosim(sst, "generated", duration_s=3.0, dt_s=dt, discrete_gust_h_ft=350.0, elastic=True)
-    dm, ys = _linear_peaks(sst, r.w_mps, dt)
-    for name in ("cg_accel_g", "pivot_shear_N", "pivot_bending_Nm", "pivot_torque_Nm", "tail_root_bending_Nm"):
-        got = np.abs(r.y[:, r.names.index(name)]).max()
-        ref = np.abs(ys[:, dm.output_names.index(name)]).max()
-        assert abs(got / ref - 1.0) < 0.05, name
+    for h in (350.0, 100.0):
+        r = cosim(sst, "generated", duration_s=3.0, dt_s=dt, discrete_gust_h_ft=h, elastic=True)
+        dm, ys = _linear_peaks(sst, r.w_mps, dt)
+        for name in ("cg_accel_g", "pivot_shear_N", "pivot_bending_Nm", "pivot_torque_Nm", "tail_root_bending_Nm"):
+            got = np.abs(r.y[:, r.names.index(name)]).max()
+            ref = np.abs(ys[:, dm.output_names.index(name)]).max()
+            assert abs(got / ref - 1.0) < 0.05, (h, name)
 
 
-@pytest.mark.xfail(strict=True, reason="measured: turbulence rms of pivot bending 37 % above the linear model "
-                   "(cg +6 %, torque +3 %); the explicit one-step coupling and ḧ by differencing JSBSim's ḣ "
-                   "hurt the inertial relief, which nearly cancels the aerodynamic bending; also a 100-ft "
-                   "1−cos gust is off by 10–33 % in bending")
 def test_turbulence_rms_matches_the_linear_simulation(sst):
+    # Measured with the implicit exchange (ḧ, q̇ from the block's own rigid-mode lift and moment in the
+    # same step): seed 3 cg +2.0 %, pivot bending +1.4 %; the explicit one (ḧ by differencing JSBSim's ḣ)
+    # gave cg +6 %, pivot bending +37 %.
     dt = 1.0 / 200.0
     r = cosim(sst, "generated", duration_s=120.0, dt_s=dt, seed=3, elastic=True)
     dm, ys = _linear_peaks(sst, r.w_mps, dt)
@@ -102,3 +103,84 @@ def test_cosim_json_is_alone_on_stdout():
                           "--json"], capture_output=True, text=True, check=True)
     r = json.loads(out.stdout)
     assert r["aircraft"] == "generated" and r["steps"] == 120
+
+
+def test_cosim_log_reads_back_and_replays_bit_for_bit(sst, tmp_path):
+    from machgust.cosim import replay_block
+    from machgust.cosim_log import replay_cosim, write_cosim_log
+    from machgust.mcaplog import read_run_log
+    from machgust.statespace import COSIM_INPUTS
+
+    dt, h = 1.0 / 200.0, 350.0
+    r = cosim(sst, "generated", 1.5, dt, discrete_gust_h_ft=h, elastic=True)
+    path = write_cosim_log(tmp_path / "run.mcap", sst, r, seed=0, discrete_gust_h_ft=h, duration_s=1.5)
+    lg = read_run_log(path)
+    assert lg.kind == "cosim" and lg.samples == r.steps == 300 and not lg.recovered
+    assert tuple(lg.inputs) == ("w_gust_mps", *COSIM_INPUTS)
+    assert np.array_equal(lg.inputs["w_gust_mps"], r.w_mps) and np.array_equal(lg.inputs["q_radps"], r.u[:, 3])
+    assert np.abs(lg.inputs["theta_rad"]).max() > 0 and np.abs(lg.inputs["hddot_mps2"]).max() > 0
+    for i, name in enumerate(r.names):
+        assert np.array_equal(lg.outputs[name], r.y[:, i])
+    assert lg.extra["cosim"]["aircraft"] == "generated" and lg.extra["cosim"]["discrete_gust_h_ft"] == h
+
+    rep = replay_cosim(path)
+    assert rep["model_identical"] and rep["block"]["identical"] and rep["rerun"]["identical"], rep
+    assert rep["identical"] and rep["max_abs_error"] == 0.0 and rep["problem"] is None
+
+    # The block check compares something: one logged input changed by one ulp changes the outputs.
+    u = np.column_stack([lg.inputs[nm] for nm in lg.inputs])
+    u[100, 4] = np.nextafter(u[100, 4], np.inf)
+    y = replay_block(r.model, u, r.exchange)
+    assert np.array_equal(y[:100], r.y[:100]) and not np.array_equal(y[100:], r.y[100:])
+
+
+def test_rigid_cosim_log_replays_through_jsbsim(sst, tmp_path):
+    from machgust.cosim_log import replay_cosim, write_cosim_log
+    from machgust.mcaplog import read_run_log
+
+    r = cosim(sst, "generated", 1.0, 1.0 / 120.0, discrete_gust_h_ft=300.0, elastic=False)
+    path = write_cosim_log(tmp_path / "rigid.mcap", sst, r, seed=0, discrete_gust_h_ft=300.0, duration_s=1.0)
+    lg = read_run_log(path)
+    assert tuple(lg.outputs) == ("cg_accel_g",) and np.array_equal(lg.outputs["cg_accel_g"], r.y[:, 0])
+    rep = replay_cosim(path)
+    assert rep["block"] is None and rep["rerun"]["identical"] and rep["identical"]
+
+
+def test_compiled_exchange_equals_the_python_loop(sst):
+    from machgust._cosim_native import load
+    from machgust._native import backend
+
+    if load() is None or backend() != "c":
+        pytest.skip("no compiler here: only the Python loop runs")
+    kw = {"duration_s": 1.0, "dt_s": 1.0 / 200.0, "seed": 2, "elastic": True}
+    rc = cosim(sst, "generated", exchange="auto", **kw)
+    rp = cosim(sst, "generated", exchange="python", **kw)
+    assert (rc.exchange, rp.exchange) == ("c-extension", "python-ctypes")
+    assert np.array_equal(rc.u, rp.u) and np.array_equal(rc.y, rp.y)
+    assert rc.drift_altitude_ft == rp.drift_altitude_ft and rc.drift_mach == rp.drift_mach
+
+
+def test_cosim_log_refuses_an_existing_file(tmp_path):
+    import subprocess
+    import sys
+
+    log = tmp_path / "x.mcap"
+    log.write_bytes(b"")
+    out = subprocess.run([sys.executable, "-m", "machgust", "cosim", str(SST), "--duration-s", "1", "--rigid",
+                          "--log", str(log), "--json"], capture_output=True, text=True)
+    assert out.returncode != 0 and "already exists" in out.stderr + out.stdout and log.read_bytes() == b""
+
+
+def test_replay_command_dispatches_a_cosim_log(tmp_path, capsys):
+    # `machgust cosim --log` then `machgust replay` of that log: JSBSim and the block rerun, exit 0.
+    import json
+
+    from machgust.cli import main
+
+    log = tmp_path / "cosim.mcap"
+    assert main(["cosim", str(SST), "--duration-s", "1", "--discrete-gust", "350", "--log", str(log), "--json"]) == 0
+    # (in-process, JSBSim's banner can reach the captured stdout; the CLI test above checks a real process)
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["log"] == str(log)
+    assert main(["replay", str(log), "--json"]) == 0
+    r = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert r["kind"] == "cosim" and r["identical"] and r["max_abs_error"] == 0.0

@@ -17,6 +17,18 @@ Decomposition (nothing is counted twice):
 With ``elastic=False`` the external reactions stay exactly zero and the run equals plain JSBSim bit
 for bit (same dt, same gust).
 
+The exchange is implicit in the rigid accelerations (:class:`_Exchange`): the block's ḧ and q̇
+inputs are solved, in the same step, from its own lift and moment on the rigid modes
+(m ḧ = L, I_yy q̇ = M, a 2 × 2 solve through the block's feed-through), while θ, ḣ and q come from
+JSBSim's state. The explicit exchange it replaces (ḧ by differencing JSBSim's ḣ, JSBSim's q̇ of the
+previous step) put turbulence pivot bending 37 % above the linear model because the inertial relief
+nearly cancels the aerodynamic bending; measured now within 2 %.
+
+Speed: the loop body runs in a small CPython extension (``csrc/cosim_step.c``, built with gcc on
+first use, :mod:`machgust._cosim_native`): four property reads, one call, three property writes and
+``run()`` per step; without a compiler the same arithmetic runs in Python. The run (and the JSBSim-
+alone peer :func:`plain_jsbsim_steps_per_s`) holds OpenBLAS to one thread (:func:`single_threaded_blas`).
+
 The machgust block is :func:`machgust.statespace.assemble_cosim`: the free model's fitted
 aerodynamics with the rigid plunge and pitch as inputs from JSBSim and the flexible modes and lag
 states as its own states (generated aircraft only, for now).
@@ -43,7 +55,6 @@ log = logging.getLogger(__name__)
 
 AIRCRAFT = ("generated", "Concorde")
 FT = 0.3048
-EARTH_RADIUS_FT = 20925646.3
 CONCORDE_FORCES = """
        <force name="machgust_lift" frame="WIND">
          <location unit="IN"><x>1299.4</x><y>0</y><z>-32.5</z></location>
@@ -73,6 +84,12 @@ class CosimResult:
     names: tuple[str, ...]
     units: tuple[str, ...]
     y: np.ndarray
+    u: np.ndarray | None = None
+    """The block's inputs as fed, float (n, n_in) in ``model.input_names`` order (elastic runs)."""
+    model: object = None
+    """The block's :class:`~machgust.discrete.DiscreteModel` (None for a rigid run)."""
+    exchange: str = "rigid"
+    """How the loop body ran: ``c-extension``, ``python-ctypes``, ``python-numpy`` or ``rigid``."""
 
 
 def bundled_root() -> Path:
@@ -109,6 +126,51 @@ def _stdout_to_stderr():
     finally:
         os.dup2(saved, 1)
         os.close(saved)
+
+
+_BLAS_THREADS = (("scipy_openblas_get_num_threads64_", "scipy_openblas_set_num_threads64_"),
+                 ("scipy_openblas_get_num_threads", "scipy_openblas_set_num_threads"),
+                 ("openblas_get_num_threads64_", "openblas_set_num_threads64_"),
+                 ("openblas_get_num_threads", "openblas_set_num_threads"))
+
+
+@contextlib.contextmanager
+def single_threaded_blas():
+    """Run the body with every loaded OpenBLAS (numpy's, scipy's) limited to one thread, then restore.
+
+    Measured on the 2-core development machine: after the model build (eigenproblems, Mach box) with
+    OpenBLAS's default threads, both the coupled loop and JSBSim alone ran about half as fast as with
+    ``OPENBLAS_NUM_THREADS=1`` (OpenBLAS worker threads busy-wait for a while after each threaded
+    call and compete with the loop for the cores). The loop is single-threaded anyway. The model's
+    bits depend on the thread count, so its rebuild for a replay runs under this too. Only Linux's
+    /proc/self/maps is searched; elsewhere this does nothing.
+    """
+    import ctypes
+
+    found = []
+    try:
+        with open("/proc/self/maps") as fh:
+            paths = sorted({p for p in (ln.split()[-1] for ln in fh if ln.strip())
+                            if "openblas" in p.lower() and ".so" in p})
+    except OSError:
+        paths = []
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for get_name, set_name in _BLAS_THREADS:
+            get, set_ = getattr(lib, get_name, None), getattr(lib, set_name, None)
+            if get is not None and set_ is not None:
+                get.restype, set_.argtypes = ctypes.c_int, [ctypes.c_int]
+                found.append((get(), set_))
+                set_(1)
+                break
+    try:
+        yield
+    finally:
+        for n_threads, set_ in found:
+            set_(n_threads)
 
 
 def load_fdm(scenario, aircraft: str, tmp: Path, dt_s: float):
@@ -176,8 +238,20 @@ def gust_record(scenario, n: int, dt_s: float, seed: int, discrete_gust_h_ft: fl
 
 def cosim(scenario, aircraft: str = "generated", duration_s: float = 60.0, dt_s: float = 1.0 / 120.0,
           seed: int = 0, discrete_gust_h_ft: float | None = None, elastic: bool = True,
-          gust: bool = True) -> CosimResult:
-    """Return a co-simulation run of ``scenario`` in JSBSim's ``aircraft`` (see the module docstring)."""
+          gust: bool = True, exchange: str = "auto") -> CosimResult:
+    """Return a co-simulation run of ``scenario`` in JSBSim's ``aircraft`` (see the module docstring).
+
+    ``exchange``: ``"auto"`` (the compiled loop body when it builds, else Python) or ``"python"``
+    (the Python loop body; the same bits as the compiled one when the ctypes stepper is there).
+    """
+    if exchange not in ("auto", "python"):
+        raise InputError(f"exchange: {exchange!r} is not 'auto' or 'python'")
+    with single_threaded_blas():
+        return _cosim(scenario, aircraft, duration_s, dt_s, seed, discrete_gust_h_ft, elastic, gust, exchange)
+
+
+def _cosim(scenario, aircraft: str, duration_s: float, dt_s: float, seed: int, discrete_gust_h_ft: float | None,
+           elastic: bool, gust: bool, exchange: str) -> CosimResult:
     if not (math.isfinite(duration_s) and duration_s > 0):
         raise InputError(f"--duration-s: {duration_s} must be > 0")
     if not (math.isfinite(dt_s) and dt_s > 0):
@@ -202,8 +276,7 @@ def cosim(scenario, aircraft: str = "generated", duration_s: float = 60.0, dt_s:
         nodes = {p: pm.get_node(p, False) for p in (
             "atmosphere/gust-down-fps", "external_reactions/machgust_lift/magnitude",
             "external_reactions/machgust_moment/magnitude-lbsft", "position/h-sl-ft", "velocities/mach",
-            "accelerations/Nz", "aero/alpha-rad", "velocities/q-rad_sec", "attitude/theta-rad",
-            "velocities/h-dot-fps", "accelerations/qdot-rad_sec2", "aero/alphadot-rad_sec")}
+            "accelerations/Nz", *_SIGNALS)}
         g_node = nodes["atmosphere/gust-down-fps"]
         nz, h_node, m_node = nodes["accelerations/Nz"], nodes["position/h-sl-ft"], nodes["velocities/mach"]
         h0, m0, nz0 = h_node.get_double_value(), m_node.get_double_value(), nz.get_double_value()
@@ -217,14 +290,18 @@ def cosim(scenario, aircraft: str = "generated", duration_s: float = 60.0, dt_s:
                 y[i, 0] = nz.get_double_value() - nz0
             names, units = ("cg_accel_g",), ("g",)
         else:
-            y, t0 = _elastic_loop(block, nodes, run, w, gust_down_fps, n, dt_s), None
+            y, u, how = _elastic_loop(block, nodes, run, w, gust_down_fps, n, dt_s, exchange)
+            t0 = None
             names, units = block.stepper.model.output_names, block.stepper.model.output_units
         wall = time.perf_counter() - t0 if t0 is not None else block.wall_s
         dh, dm = h_node.get_double_value() - h0, m_node.get_double_value() - m0
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+    if block is None:
+        return CosimResult(aircraft, alpha, throttle, elev, n, dt_s, wall, dh, dm, np.arange(n) * dt_s, w,
+                           tuple(names), tuple(units), y)
     return CosimResult(aircraft, alpha, throttle, elev, n, dt_s, wall, dh, dm, np.arange(n) * dt_s, w,
-                       tuple(names), tuple(units), y)
+                       tuple(names), tuple(units), y, u, block.stepper.model, how)
 
 
 @dataclass
@@ -237,6 +314,8 @@ class _Block:
     area_m2: float
     chord_m: float
     velocity_mps: float
+    mass_kg: float
+    iyy_kgm2: float
     wall_s: float = 0.0
 
 
@@ -256,64 +335,235 @@ def _increment_block(scenario, dt_s: float) -> _Block:
                          velocity_mps=fl.velocity_mps)
     d = discretize(blk, dt_s, other_inputs=tuple(zip(COSIM_INPUTS, COSIM_UNITS, strict=True)))
     stepper = compiled_stepper(d) or Stepper(d)  # the C step when gcc is there (same arithmetic)
+    # The rigid modes' generalized masses: plunge a = h (unit translation), pitch a = b·θ.
     return _Block(stepper, rigid_aero(scenario, model.x_cg_m), fl.dynamic_pressure_pa, ref.area_m2,
-                  ref.chord_m, fl.velocity_mps)
+                  ref.chord_m, fl.velocity_mps, float(model.gen_mass[0]),
+                  float(model.gen_mass[1]) * ref.b_ref_m**2)
 
 
-def _elastic_loop(block: _Block, nodes, run, w, gust_down_fps, n: int, dt_s: float) -> np.ndarray:
+_LBF = 4.4482216152605
+_SIGNALS = ("velocities/q-rad_sec", "attitude/theta-rad", "aero/alpha-rad", "aero/alphadot-rad_sec")
+"""JSBSim's rigid-body signals the exchange reads each step, in the order it takes them."""
+
+
+def _elastic_loop(block: _Block, nodes, run, w, gust_down_fps, n: int, dt_s: float,
+                  exchange: str = "auto") -> tuple[np.ndarray, np.ndarray, str]:
     """Run JSBSim with machgust's increments (see the module docstring for the decomposition).
 
-    Each step: the block takes the gust at x = 0 and JSBSim's rigid motion relative to trim
-    (θ, the air-relative ḣ = U(θ − α), q, ḧ by difference, q̇) and returns the whole unsteady
-    aerodynamic lift and pitching moment on the rigid modes (rigid, elastic and gust parts with
-    penetration). JSBSim already applies its own quasi-steady rigid part
-    qS[CLα Δα + (CLq q + CLα̇ α̇)c/2U] (and CM likewise) with Δα including the gust at the c.g.;
-    the external reactions get the difference, so nothing counts twice.
+    Each step, before JSBSim advances: the block takes the gust at x = 0 and JSBSim's rigid motion
+    relative to trim (θ, the air-relative ḣ = U(θ − α), q) and the rigid accelerations ḧ, q̇ that
+    its own lift and moment on the rigid modes give in the same step (implicit exchange,
+    :class:`_Exchange`), and returns the whole unsteady aerodynamic lift and pitching moment on the
+    rigid modes (rigid, elastic and gust parts with penetration). JSBSim already applies its own
+    quasi-steady rigid part qS[CLα Δα + (CLq q + CLα̇ α̇)c/2U] (and CM likewise) with Δα including
+    the gust at the c.g.; the external reactions get the difference, so nothing counts twice.
+
+    Returns (outputs (n, n_y), block inputs (n, 6), how the loop body ran). The loop body is the
+    compiled extension (:mod:`machgust._cosim_native`) when it builds and ``exchange`` is
+    ``"auto"``, else Python; both do the same operations in the same order.
     """
+    from ._native import CompiledStepper
+
     g_node = nodes["atmosphere/gust-down-fps"]
     lift = nodes["external_reactions/machgust_lift/magnitude"]
     moment = nodes["external_reactions/machgust_moment/magnitude-lbsft"]
-    alpha, q, theta = nodes["aero/alpha-rad"], nodes["velocities/q-rad_sec"], nodes["attitude/theta-rad"]
-    hdot, qdot = nodes["velocities/h-dot-fps"], nodes["accelerations/qdot-rad_sec2"]
-    adot = nodes["aero/alphadot-rad_sec"]
-    a0, th0 = alpha.get_double_value(), theta.get_double_value()
-    a = block.aero
-    qs, qsc, c2u = block.q_pa * block.area_m2, block.q_pa * block.area_m2 * block.chord_m, \
-        block.chord_m / (2.0 * block.velocity_mps)
-    out = np.empty((n, len(block.stepper.model.output_names)))
-    hd_prev = hdot.get_double_value() * FT
-    curvature = block.velocity_mps**2 / (EARTH_RADIUS_FT * FT)
-    lbf, lbf_ft = 4.4482216152605, 4.4482216152605 * FT
-    step = block.stepper.step
+    model = block.stepper.model
+    out = np.empty((n, len(model.output_names)))
+    inp = np.empty((n, len(model.input_names)))
+    x = _Exchange(block, model, nodes["attitude/theta-rad"].get_double_value(),
+                  nodes["aero/alpha-rad"].get_double_value())
+    gdl = np.ascontiguousarray(gust_down_fps, float)
+    ext = _cosim_ext() if exchange == "auto" else None
+    set_l, set_m, set_g = lift.set_double_value, moment.set_double_value, g_node.set_double_value
+    gq, gth, ga, gad = (nodes[p].get_double_value for p in _SIGNALS)
+    if ext is not None:
+        keep = x.native_buffers(model, np.ascontiguousarray(w, float), gdl, inp, out, n)
+        state, step = ext.new(*keep[0]), ext.step
+        t0 = time.perf_counter()
+        for gd in gdl.tolist():
+            lf, mm = step(state, gq(), gth(), ga(), gad())
+            set_l(lf)
+            set_m(mm)
+            set_g(gd)
+            run()
+        block.wall_s = time.perf_counter() - t0
+        if ext.count(state) != n:
+            raise ModelError(f"cosim: the compiled loop took {ext.count(state)} of {n} steps")
+        del keep
+        return out, inp, "c-extension"
+    stepper = block.stepper
+    how = "python-ctypes" if isinstance(stepper, CompiledStepper) else "python-numpy"
+    wl, gdl_l = np.asarray(w, float).tolist(), gdl.tolist()
     t0 = time.perf_counter()
-    u_inf = block.velocity_mps
-    g_prev = 0.0  # the gust JSBSim's current state has seen (set before the last run())
     for i in range(n):
-        qv = q.get_double_value()
-        dth = theta.get_double_value() - th0
+        qv, alpha = gq(), ga()
+        v = x.inputs(wl[i], qv, gth(), alpha, stepper.state)
+        inp[i] = v
+        y = stepper.step(v)
+        out[i] = y
+        lf, mm = x.reactions(y, alpha, gad(), qv, gdl_l[i])
+        set_l(lf)
+        set_m(mm)
+        set_g(gdl_l[i])
+        run()
+    block.wall_s = time.perf_counter() - t0
+    return out, inp, how
+
+
+class _Exchange:
+    """The per-step arithmetic between JSBSim and the block (Python reference of ``csrc/cosim_step.c``).
+
+    Implicit in the rigid accelerations: the block's lift and moment on the rigid modes are
+    y_0,1 = r_0,1 + D_0,1;ḧ ḧ + D_0,1;q̇ q̇ (r: everything else, this step's state and inputs) and the
+    rigid body's m ḧ = y_0, I_yy q̇ = y_1 (perturbations from trim, where they balance), so
+    [ḧ, q̇] = K⁻¹ r with K = [[m − D_0ḧ, −D_0q̇], [−D_1ḧ, I_yy − D_1q̇]], solved in the same step.
+    Measured: the explicit exchange (ḧ by differencing JSBSim's ḣ, JSBSim's q̇ of the previous step)
+    put turbulence pivot bending 37 % above the linear model; the implicit one is within 2 %.
+    """
+
+    def __init__(self, block: _Block, model, th0: float, a0: float):
+        a = block.aero
+        self.th0, self.a0, self.u_inf = th0, a0, block.velocity_mps
+        self.qs = block.q_pa * block.area_m2
+        self.qsc = block.q_pa * block.area_m2 * block.chord_m
+        self.c2u = block.chord_m / (2.0 * block.velocity_mps)
+        self.coef = (a.cl_alpha, a.cl_q, a.cl_alphadot, a.cm_alpha, a.cm_q, a.cm_alphadot)
+        self.lbf, self.lbf_ft = _LBF, _LBF * FT
+        self.g_prev = 0.0  # the gust JSBSim's current state has seen (set before the last run())
+        nz = model.n_zones
+        jh, jq = nz + 3, nz + 4  # ḧ, q̇ in the full input vector [zones, θ, ḣ, q, ḧ, q̇]
+        d = model.d
+        k00, k01 = block.mass_kg - float(d[0, jh]), -float(d[0, jq])
+        k10, k11 = -float(d[1, jh]), block.iyy_kgm2 - float(d[1, jq])
+        det = k00 * k11 - k01 * k10
+        self.kinv = (k11 / det, -k01 / det, -k10 / det, k00 / det)
+        self.rows = [(model.c[k].tolist(), model.d[k].tolist()) for k in (0, 1)]
+        dd = np.floor(model.zone_delay_samples).astype(int)
+        self.i0 = (model.history - 1 - dd).tolist()
+        self.f = (model.zone_delay_samples - dd).tolist()
+        self.hist = [0.0] * model.history
+
+    def inputs(self, w: float, qv: float, theta: float, alpha: float, state) -> list:
+        """Return the block inputs [w, Δθ, ḣ, q, ḧ, q̇] from JSBSim's state before its step and the
+        block's state ``state`` (ḧ, q̇ implicit, see the class docstring)."""
+        dth = theta - self.th0
         # The plunge rate relative to the air, from JSBSim's α with the gust at the c.g. taken out
         # (machgust's zones carry the gust): ḣ = U(θ − α). JSBSim's ḣ over the round Earth would
         # add the V²t/R climb of its q = 0 trim, which is no motion through the air.
-        alpha_rb = alpha.get_double_value() - a0 + g_prev * FT / u_inf
-        hd = u_inf * (dth - alpha_rb)
-        # ḧ from JSBSim's smooth vertical speed (differencing U(θ − α) would amplify α's jitter by
-        # U/dt through the apparent-mass terms), less the round-Earth climb acceleration V²/R.
-        hd_earth = hdot.get_double_value() * FT
-        hdd = (hd_earth - hd_prev) / dt_s - curvature
-        v = [float(w[i]), dth, hd, qv, hdd, qdot.get_double_value()]
-        hd_prev = hd_earth
-        y = step(v)
-        out[i] = y
-        dal, ad = alpha.get_double_value() - a0, adot.get_double_value()
-        l_qs = qs * (a.cl_alpha * dal + (a.cl_q * qv + a.cl_alphadot * ad) * c2u)
-        m_qs = qsc * (a.cm_alpha * dal + (a.cm_q * qv + a.cm_alphadot * ad) * c2u)
-        lift.set_double_value((y[0] - l_qs) / lbf)
-        moment.set_double_value((y[1] - m_qs) / lbf_ft)
-        g_prev = float(gust_down_fps[i])
-        g_node.set_double_value(g_prev)
-        run()
-    block.wall_s = time.perf_counter() - t0
-    return out
+        alpha_rb = alpha - self.a0 + self.g_prev * FT / self.u_inf
+        hd = self.u_inf * (dth - alpha_rb)
+        h = self.hist
+        del h[0]
+        h.append(w)
+        u = [(1.0 - f) * h[i] + f * h[i - 1] for i, f in zip(self.i0, self.f, strict=True)]
+        u += [dth, hd, qv, 0.0, 0.0]
+        r, xs = [], state.tolist()
+        for c_row, d_row in self.rows:  # y_k with ḧ = q̇ = 0, summed in the compiled step's order
+            acc = 0.0
+            for cv, xv in zip(c_row, xs, strict=True):
+                acc += cv * xv
+            for dv, uv in zip(d_row, u, strict=True):
+                acc += dv * uv
+            r.append(acc)
+        k00, k01, k10, k11 = self.kinv
+        hdd = k00 * r[0] + k01 * r[1]
+        qdot = k10 * r[0] + k11 * r[1]
+        return [w, dth, hd, qv, hdd, qdot]
+
+    def reactions(self, y, alpha: float, alphadot: float, qv: float, gust_down_fps: float) -> tuple[float, float]:
+        """Return the external reactions (lift [lbf], moment [lbf ft]): the block's unsteady lift and
+        moment on the rigid modes (y[0], y[1]) minus JSBSim's own quasi-steady rigid part."""
+        cla, clq, clad, cma, cmq, cmad = self.coef
+        dal = alpha - self.a0
+        l_qs = self.qs * (cla * dal + (clq * qv + clad * alphadot) * self.c2u)
+        m_qs = self.qsc * (cma * dal + (cmq * qv + cmad * alphadot) * self.c2u)
+        self.g_prev = gust_down_fps
+        return (float(y[0]) - l_qs) / self.lbf, (float(y[1]) - m_qs) / self.lbf_ft
+
+    def native_buffers(self, model, w, gdown, inp, out, n: int) -> tuple:
+        """Return ((dims, addresses, constants), *arrays): the arguments of ``_cosim_step.new`` and
+        the arrays behind its addresses (keep them alive while the state is in use)."""
+        blk = _block_arrays(model)
+        hist, xs = np.zeros(model.history), np.zeros(model.n_states)
+        y, u, work = np.zeros(model.c.shape[0]), np.zeros(model.b.shape[1]), np.zeros(model.n_states)
+        arrays = (*blk, hist, xs, y, u, work, w, gdown, inp, out)
+        for arr in arrays:
+            assert arr.flags.c_contiguous and arr.dtype.itemsize == 8
+        assert inp.shape == (n, 6) and out.shape == (n, y.size) and w.size >= n and gdown.size >= n
+        dims = (model.n_states, model.n_zones, len(model.input_names) - 1, y.size, model.history, n)
+        consts = (self.th0, self.a0, self.u_inf, FT, self.qs, self.qsc, self.c2u, *self.coef, self.lbf,
+                  self.lbf_ft, *self.kinv)
+        return ((dims, tuple(a.ctypes.data for a in arrays), consts), *arrays)
+
+
+def _column_plan(m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return (idx, val) of ``csrc/cosim_step.c``'s column plan of ``m``: columns with at most half
+    their entries nonzero are stepped by their nonzeros only (no bit changes, see the C source)."""
+    rows, cols = m.shape
+    nz = m != 0.0
+    dense = nz.sum(axis=0) * 2 > rows
+    keep = nz & ~dense[None, :]
+    ptr = np.r_[0, np.cumsum(keep.sum(axis=0))]
+    col, row = np.nonzero(keep.T)  # column by column, rows ascending within a column
+    idx = np.concatenate([dense.astype(np.int64), ptr.astype(np.int64), row.astype(np.int64)])
+    return np.ascontiguousarray(idx, np.int64), np.ascontiguousarray(m[row, col], float)
+
+
+def _block_arrays(model) -> tuple[np.ndarray, ...]:
+    """Return A, B, C, D transposed, their column plans (idx A..D, val A..D), the zone delay
+    indices and fractions, as the compiled step takes them."""
+    mats = (model.a, model.b, model.c, model.d)
+    tr = [np.ascontiguousarray(m.T, float) for m in mats]
+    plans = [_column_plan(np.asarray(m, float)) for m in mats]
+    d = np.floor(model.zone_delay_samples).astype(int)
+    i0 = np.ascontiguousarray(model.history - 1 - d, dtype=np.int64)
+    f = np.ascontiguousarray(model.zone_delay_samples - d, float)
+    return (*tr, *(p[0] for p in plans), *(p[1] for p in plans), i0, f)
+
+
+def replay_block(model, u: np.ndarray, exchange: str) -> np.ndarray:
+    """Return the block's outputs (n, n_y) stepped from rest on recorded inputs ``u`` (n, n_in) with
+    the arithmetic of the loop body ``exchange`` (:attr:`CosimResult.exchange`) — the replay of a
+    co-simulation log on its logged JSBSim inputs.
+
+    Raises
+    ------
+    ModelError
+        If that loop body cannot run here (no compiler): the bits would not be comparable.
+    """
+    from ._native import compiled_stepper
+    from .discrete import Stepper
+
+    u = np.ascontiguousarray(u, float)
+    n = u.shape[0]
+    if u.shape != (n, len(model.input_names)):
+        raise InputError(f"replay_block: u {u.shape} does not match the inputs {model.input_names}")
+    y = np.empty((n, len(model.output_names)))
+    if exchange == "c-extension":
+        ext = _cosim_ext()
+        if ext is None:
+            raise ModelError("replay: the log was stepped by the compiled exchange, which does not build here")
+        arrays = (*_block_arrays(model), u, y)
+        dims = (model.n_states, model.n_zones, len(model.input_names) - 1, y.shape[1], model.history, n)
+        ext.run(dims, tuple(a.ctypes.data for a in arrays))
+        return y
+    if exchange == "python-ctypes":
+        stepper = compiled_stepper(model)
+        if stepper is None:
+            raise ModelError("replay: the log was stepped by the compiled stepper, which does not build here")
+    elif exchange == "python-numpy":
+        stepper = Stepper(model)
+    else:
+        raise InputError(f"replay_block: no block in a {exchange!r} run")
+    for i in range(n):
+        y[i] = stepper.step(u[i])
+    return y
+
+
+def _cosim_ext():
+    from ._cosim_native import load
+
+    return load()
 
 
 def _generated_x_cg(scenario) -> float:
@@ -323,14 +573,17 @@ def _generated_x_cg(scenario) -> float:
 
 
 def plain_jsbsim_steps_per_s(scenario, aircraft: str, dt_s: float, steps: int = 20000) -> float:
-    """Return JSBSim-alone steps/s for ``aircraft`` at ``dt_s`` after trim (the performance peer)."""
+    """Return JSBSim-alone steps/s for ``aircraft`` at ``dt_s`` after trim (the performance peer), under
+    the same :func:`single_threaded_blas` as :func:`cosim`."""
     tmp = Path(tempfile.mkdtemp(prefix="machgust_cosim_"))
     try:
-        fdm = load_fdm(scenario, aircraft, tmp, dt_s)
-        trim(fdm, scenario.flight.mach, scenario.flight.altitude_m / FT)
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            fdm.run()
-        return steps / (time.perf_counter() - t0)
+        with single_threaded_blas():
+            fdm = load_fdm(scenario, aircraft, tmp, dt_s)
+            trim(fdm, scenario.flight.mach, scenario.flight.altitude_m / FT)
+            run = fdm.run
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                run()
+            return steps / (time.perf_counter() - t0)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

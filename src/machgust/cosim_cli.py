@@ -44,16 +44,25 @@ def add_cosim_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--discrete-gust", type=float, default=None, metavar="H_FT", help="1−cos gust gradient [ft]")
     p.add_argument("--rigid", action="store_true",
                    help="elastic/unsteady increments off (plain JSBSim through the same loop)")
-    p.add_argument("--log", default=None, metavar="FILE.mcap", help="run log (not yet written by cosim)")
+    p.add_argument("--log", default=None, metavar="FILE.mcap",
+                   help="write the run log (MCAP; new file): the block's inputs from JSBSim and its outputs")
 
 
 def run_cosim(args: argparse.Namespace) -> dict[str, Any]:
+    from pathlib import Path
+
     from .cosim import cosim
 
-    if args.log:
-        raise InputError("--log: MCAP logging of cosim runs is not implemented yet")
+    if args.log and Path(args.log).exists():  # before the run, not after it
+        raise InputError(f"--log: {args.log} already exists; not overwriting it")
     r = cosim(args.scenario, args.aircraft, args.duration_s, args.dt_s, args.seed, args.discrete_gust,
               elastic=not args.rigid)
+    log = None
+    if args.log:
+        from .cosim_log import write_cosim_log
+
+        log = str(write_cosim_log(args.log, args.scenario, r, seed=args.seed, discrete_gust_h_ft=args.discrete_gust,
+                                  duration_s=args.duration_s))
     return {
         "aircraft": r.aircraft,
         "trim": {"alpha_deg": r.alpha_deg, "throttle": r.throttle, "elevator_deg": r.elevator_deg},
@@ -63,6 +72,8 @@ def run_cosim(args: argparse.Namespace) -> dict[str, Any]:
         "outputs": {n: {"unit": u, "rms": float(np.sqrt(np.mean(r.y[:, i] ** 2))),
                         "peak": float(np.abs(r.y[:, i]).max())}
                     for i, (n, u) in enumerate(zip(r.names, r.units, strict=True))},
+        "exchange": r.exchange,
+        "log": log,
     }
 
 
@@ -72,4 +83,6 @@ def human_cosim(r: dict[str, Any]) -> str:
              f"{t['elevator_deg']:.2f}°; {r['steps']} steps at {r['dt_s']:g} s, {r['realtime_factor']:.0f}× real time",
              f"drift: {r['drift']['altitude_ft']:.1f} ft, Mach {r['drift']['mach']:+.5f}"]
     lines += [f"  {n:20s} {o['unit']:4s} rms {o['rms']:.4g} peak {o['peak']:.4g}" for n, o in r["outputs"].items()]
+    if r.get("log"):
+        lines.append(f"log: {r['log']} (replay: machgust.cosim_log.replay_cosim)")
     return "\n".join(lines)

@@ -24,8 +24,17 @@ def add_replay_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run_replay(args: argparse.Namespace) -> dict[str, Any]:
-    from .mcaplog import replay
+    from .errors import MachgustError
+    from .mcaplog import read_run_log, replay
 
+    try:
+        kind = read_run_log(args.log, allow_corrupt=True).kind
+    except MachgustError:
+        kind = None  # replay() reports what is wrong with the file
+    if kind == "cosim":  # JSBSim in the loop: rerun it and the block (machgust.cosim_log)
+        from .cosim_log import replay_cosim
+
+        return replay_cosim(args.log)
     return replay(args.log)
 
 
