@@ -7,6 +7,8 @@ import json
 import os
 import shutil
 import signal
+import sys
+import threading
 import tomllib
 from pathlib import Path
 
@@ -25,7 +27,16 @@ from machgust.sweep import (
     parse_sweep,
     to_toml,
 )
-from machgust.sweep_cli import case_path, execute_sweep, run_sweep
+from machgust.sweep_cli import (
+    _openblas_handles,
+    bench_sweep,
+    case_path,
+    execute_sweep,
+    run_case_single_thread,
+    run_sweep,
+    single_blas_thread,
+    start_local_cluster,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ROOT / "scenarios" / "seed_wing_tail_m25.toml"
@@ -85,13 +96,14 @@ def test_serial_sweep_writes_every_case_table_and_reports(serial):
 def test_dask_local_cluster_is_bitwise_identical_to_serial(serial, sweep_file, tmp_path):
     r = execute_sweep(load_sweep(sweep_file), tmp_path / "dask", workers=2)
     assert r["timing_s"]["mode"] == "local-cluster" and r["computed"] == 12
+    assert 0 < r["timing_s"]["startup_s"] < r["timing_s"]["wall_s"]
     assert (tmp_path / "dask" / "results.csv").read_bytes() == (serial[1] / "results.csv").read_bytes()
 
 
 def test_a_worker_killed_mid_sweep_loses_no_case(serial, sweep_file, tmp_path):
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cl, \
-            distributed.Client(cl) as client:
+    pytest.importorskip("distributed")
+    cluster, client = start_local_cluster(2)
+    with cluster, client:
         pids = client.run(os.getpid)
         killed: list[int] = []
 
@@ -103,10 +115,103 @@ def test_a_worker_killed_mid_sweep_loses_no_case(serial, sweep_file, tmp_path):
 
         r = execute_sweep(load_sweep(sweep_file), tmp_path / "killed", client=client, on_result=kill_one)
         assert killed and killed[0] not in client.run(os.getpid).values()  # the nanny started a new worker
+        # ... and warmed it up like the first ones (the preload runs again on a restart).
+        assert all(client.run(_has_warm_modules).values())
     assert r["computed"] == 12
     assert sorted(p.name for p in (tmp_path / "killed" / "cases").iterdir()) == [f"case-{i:05d}.json"
                                                                                for i in range(12)]
     assert (tmp_path / "killed" / "results.csv").read_bytes() == (serial[1] / "results.csv").read_bytes()
+
+
+def _has_warm_modules() -> bool:
+    return "machgust.psd_cli" in sys.modules and "machgust.gaf" in sys.modules
+
+
+def _worker_settings(dask_worker) -> dict:
+    import dask
+
+    return {"profile": dask.config.get("distributed.worker.profile.enabled"),
+            "profile_callback": "profile" in dask_worker.periodic_callbacks,
+            "trim": os.environ.get("MALLOC_TRIM_THRESHOLD_"), "openblas": os.environ.get("OPENBLAS_NUM_THREADS"),
+            "warm": _has_warm_modules()}
+
+
+def _repeated_case_faults(spec, case) -> int:
+    """Return the page faults of the third run of a case in this thread (the first two grow the heap)."""
+    import resource
+
+    for _ in range(2):
+        run_case_single_thread(spec, case)
+    before = resource.getrusage(resource.RUSAGE_THREAD).ru_minflt
+    run_case_single_thread(spec, case)
+    return resource.getrusage(resource.RUSAGE_THREAD).ru_minflt - before
+
+
+def test_local_cluster_workers_are_warm_unprofiled_and_keep_freed_memory(tmp_path):
+    """The two causes of slow cases in Dask workers stay removed, and a worker's first case pays no imports.
+
+    With the worker profiler on, the task's thread is made to hand the GIL to the event loop 100 times a
+    second; with the nanny's MALLOC_TRIM_THRESHOLD_, glibc mmaps and unmaps every array above 128 KiB, and a
+    repeated case page-faults ~30,000 times where a plain process faults almost never.
+    """
+    pytest.importorskip("distributed")
+    from dataclasses import replace
+
+    spec = load_sweep(_write(tmp_path, f'base = "{BASE.as_posix()}"\nrun = "psd"\n[[cases]]\n'
+                                       '"aero.chordwise_boxes" = 30\n"flight.mach" = 2.4\n'))
+    inherited_trim = os.environ.get("MALLOC_TRIM_THRESHOLD_")
+    cluster, client = start_local_cluster(2)
+    with cluster, client:
+        settings = list(client.run(_worker_settings).values())
+        assert len(settings) == 2
+        for s in settings:
+            assert s == {"profile": False, "profile_callback": False, "trim": inherited_trim, "openblas": "1",
+                         "warm": True}
+        if inherited_trim is None and sys.platform.startswith("linux"):
+            faults = client.submit(_repeated_case_faults, replace(spec, cases=()), spec.cases[0], pure=False).result()
+            assert faults < 1000, faults  # ~15,000 with the trim threshold set
+
+
+def test_single_blas_thread_pins_every_openblas_and_restores_it():
+    handles = _openblas_handles()
+    if not handles:
+        pytest.skip("no OpenBLAS loaded")
+    before = [get() for _, get in handles]
+    seen: list[list[int]] = []
+    inner_left = threading.Event()
+
+    def other_thread():
+        with single_blas_thread():
+            seen.append([get() for _, get in handles])
+        inner_left.set()
+
+    with single_blas_thread():
+        seen.append([get() for _, get in handles])
+        t = threading.Thread(target=other_thread)
+        t.start()
+        t.join()
+        assert inner_left.is_set()
+        seen.append([get() for _, get in handles])  # the other thread leaving does not restore ours
+    assert seen == [[1] * len(handles)] * 3
+    assert [get() for _, get in handles] == before
+
+
+def test_bench_reports_serial_dask_and_plain_times_of_the_same_cases(tmp_path):
+    path = _write(tmp_path, f'base = "{BASE.as_posix()}"\nrun = "psd"\nseed = 3\n[grid]\n'
+                            '"aero.chordwise_boxes" = [12]\n"flight.mach" = [2.3, 2.7]\n')
+    r = bench_sweep(load_sweep(path), tmp_path / "bench", workers=2, repeats=1)
+    assert r["identical"] is True and r["cases"] == 2 and r["workers"] == 2 and len(r["rounds"]) == 1
+    one = r["rounds"][0]
+    assert one["dask_wall_incl_startup_s"] == pytest.approx(one["dask_startup_s"] + one["dask_wall_excl_startup_s"])
+    for key in ("serial_wall_s", "dask_wall_excl_startup_s", "dask_startup_s", "plain_wall_excl_startup_s",
+                "speedup_excl_startup", "speedup_incl_startup", "plain_speedup_excl_startup", "dask_vs_plain"):
+        assert r[key] > 0, key
+    assert r["speedup_incl_startup"] < r["speedup_excl_startup"]
+    assert r["speedup_excl_startup"] == pytest.approx(r["serial_wall_s"] / r["dask_wall_excl_startup_s"])
+    assert r["overhead_per_case_s"] == pytest.approx((2 * r["dask_wall_excl_startup_s"] - r["serial_wall_s"]) / 2)
+    assert len(r["load_avg"]) == 1 and len(r["load_avg"][0]) == 2
+    # Both modes wrote the same cases; the plain pool wrote nothing.
+    assert sorted(p.name for p in (tmp_path / "bench" / "r0").iterdir()) == ["dask", "serial"]
 
 
 def test_an_interrupted_sweep_resumes_and_skips_finished_cases(serial, sweep_file, tmp_path):

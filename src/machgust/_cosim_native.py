@@ -9,7 +9,6 @@ and interpreter), written atomically. Without gcc or the Python headers (or with
 
 from __future__ import annotations
 
-import hashlib
 import importlib.machinery
 import importlib.util
 import logging
@@ -17,7 +16,6 @@ import os
 import subprocess
 import sys
 import sysconfig
-import tempfile
 from pathlib import Path
 
 log = logging.getLogger(__name__)
@@ -36,7 +34,7 @@ def load():
     _tried = True
     if os.environ.get("MACHGUST_NO_NATIVE") == "1":
         return None
-    from ._native import _cache_dir
+    from ._native import build_cached
 
     try:
         include = sysconfig.get_paths()["include"]
@@ -44,21 +42,8 @@ def load():
             log.info("compiled cosim exchange unavailable (no Python.h in %s); using the Python loop", include)
             return None
         suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
-        src = _SOURCE.read_bytes()
-        tag = hashlib.sha256(src + " ".join(_FLAGS).encode() + sys.version.encode() + include.encode()).hexdigest()
-        target = _cache_dir() / f"cosim-{tag[:16]}" / f"_cosim_step{suffix}"
-        if not target.exists():
-            try:
-                target.parent.mkdir(parents=True, exist_ok=True)
-            except OSError:
-                target = Path(tempfile.gettempdir()) / f"machgust-{os.getuid()}" / target.parent.name / target.name
-                target.parent.mkdir(parents=True, exist_ok=True)
-        if not target.exists():
-            with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
-                out = Path(tmp) / target.name
-                subprocess.run(["gcc", *_FLAGS, f"-I{include}", "-o", str(out), str(_SOURCE)], check=True,
-                               capture_output=True, timeout=120)
-                os.replace(out, target)
+        target = build_cached(_SOURCE, f"_cosim_step{suffix}", _FLAGS,
+                              tag_extra=sys.version.encode() + include.encode(), gcc_args=(f"-I{include}",))
         spec = importlib.util.spec_from_file_location("_cosim_step", target)
         mod = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(mod)

@@ -33,6 +33,38 @@ def _cache_dir() -> Path:
     return Path(base) / "machgust"
 
 
+def build_cached(source: Path, target_name: str, flags: list[str], *, tag_extra: bytes = b"",
+                 gcc_args: tuple[str, ...] = ()) -> Path:
+    """Return the path of ``source`` compiled with gcc into the cache folder (see the module docstring).
+
+    The file is ``<cache>/<stem>-<hash>/<target_name>``, the hash over the source, ``flags`` and
+    ``tag_extra``; it is compiled only when missing, into a temporary file moved into place (atomic).
+    Without a writable cache folder: a private one under the temp folder.
+
+    Raises
+    ------
+    OSError, subprocess.SubprocessError
+        When the folder cannot be made or gcc fails.
+    """
+    src = source.read_bytes()
+    tag = hashlib.sha256(src + " ".join(flags).encode() + tag_extra).hexdigest()[:16]
+    folder = f"{source.stem}-{tag}"
+    target = _cache_dir() / folder / target_name
+    if not target.exists():
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+        except OSError:
+            target = Path(tempfile.gettempdir()) / f"machgust-{os.getuid()}" / folder / target_name
+            target.parent.mkdir(parents=True, exist_ok=True)
+    if not target.exists():
+        with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
+            out = Path(tmp) / target_name
+            subprocess.run(["gcc", *flags, *gcc_args, "-o", str(out), str(source)], check=True, capture_output=True,
+                           timeout=120)
+            os.replace(out, target)
+    return target
+
+
 def _load() -> ctypes.CDLL | None:
     global _lib, _tried
     if _tried:
@@ -41,21 +73,7 @@ def _load() -> ctypes.CDLL | None:
     if os.environ.get("MACHGUST_NO_NATIVE") == "1":
         return None
     try:
-        src = _SOURCE.read_bytes()
-        tag = hashlib.sha256(src + " ".join(_FLAGS).encode()).hexdigest()[:16]
-        target = _cache_dir() / f"lti-{tag}.so"
-        if not target.exists():
-            try:
-                target.parent.mkdir(parents=True, exist_ok=True)
-            except OSError:  # no writable cache folder: a private one under the temp folder
-                target = Path(tempfile.gettempdir()) / f"machgust-{os.getuid()}" / target.name
-                target.parent.mkdir(parents=True, exist_ok=True)
-        if not target.exists():
-            with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
-                out = Path(tmp) / "lti.so"
-                subprocess.run(["gcc", *_FLAGS, "-o", str(out), str(_SOURCE)], check=True, capture_output=True,
-                               timeout=120)
-                os.replace(out, target)
+        target = build_cached(_SOURCE, "lti.so", _FLAGS)
         lib = ctypes.CDLL(str(target))
         dp = ctypes.POINTER(ctypes.c_double)
         lng = ctypes.c_long

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from .bench import median_seconds
 from .fmu_export import FmuBuildError, fmi_include_dir, fmu_source_dir
 
 #: The issue's goal for the C host [steps/s].
@@ -131,8 +132,8 @@ def run_fmpy(fmu_path: Path, n_steps: int, repeats: int) -> dict[str, Any]:
             s.terminate()
             s.freeInstance()
 
-        t_sim = _median_seconds(simulate, repeats)
-        t_loop = _median_seconds(slave_loop, repeats)
+        t_sim = median_seconds(simulate, repeats)
+        t_loop = median_seconds(slave_loop, repeats)
     finally:
         shutil.rmtree(unzip, ignore_errors=True)
     return {"n_steps": n_steps, "repeats": repeats, "simulate_fmu_s": t_sim,
@@ -140,14 +141,6 @@ def run_fmpy(fmu_path: Path, n_steps: int, repeats: int) -> dict[str, Any]:
             "slave_loop_steps_per_s": n_steps / t_loop}
 
 
-def _median_seconds(fn, repeats: int) -> float:
-    fn()  # warm-up
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def bench_fmu(scenario, dt_s: float = 0.005, *, n_steps: int = 1_000_000, repeats: int = 5,

@@ -1,9 +1,12 @@
 """``machgust sweep SWEEP.toml [--scheduler ADDRESS] [--workers N] [--out DIR] --json``: load-case campaigns.
 
-Cases run on a Dask cluster: by default a ``LocalCluster`` of ``--workers`` processes (2) on this machine,
-``--scheduler tcp://…`` an existing cluster (used as it is), ``--workers 1`` serially in this process
-without Dask. Each finished case is written atomically to ``DIR/cases/case-NNNNN.json`` by this process
-(workers need no shared disk); a restarted sweep skips the cases already there. At the end
+Cases run on a Dask cluster: by default a ``LocalCluster`` of ``--workers`` processes (2) on this machine
+(:func:`start_local_cluster`: single-thread workers without Dask's statistical profiler or the nanny's
+malloc trim threshold, warmed up with the analysis modules), ``--scheduler tcp://…`` an existing cluster
+(used as it is), ``--workers 1`` serially in this process without Dask. Every case runs with BLAS on one
+thread (:func:`single_blas_thread`), so all modes give the same bits. Each finished case is written
+atomically to ``DIR/cases/case-NNNNN.json`` by this process (workers need no shared disk); a restarted
+sweep skips the cases already there. At the end
 ``results.csv`` (and ``results.parquet`` when pyarrow is importable), ``report.json``, ``report.md`` and the
 correlated-load envelope plots are assembled from the case files. :mod:`machgust.cli` registers
 :func:`add_sweep_arguments`, :func:`run_sweep` and :func:`human_sweep` (the positional file is a sweep, not a
@@ -20,8 +23,10 @@ import importlib.util
 import io
 import json
 import logging
+import os
 import statistics
 import sys
+import threading
 import time
 import uuid
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -104,27 +109,34 @@ def execute_sweep(spec: SweepSpec, out_dir: str | Path, *, workers: int = DEFAUL
             on_result(record)
 
     t0 = time.perf_counter()
-    mode, n_workers = "serial", 1
+    mode, n_workers, startup = "serial", 1, 0.0
     try:
         if todo and client is None and scheduler is None and workers == 1:
             with single_blas_thread():
                 for case in todo:
                     finish(run_case(spec, case))
         elif todo:
-            mode, n_workers = _run_dask(spec, todo, finish, workers=workers, scheduler=scheduler, client=client,
-                                        retries=retries)
+            mode, n_workers, startup = _run_dask(spec, todo, finish, workers=workers, scheduler=scheduler,
+                                                 client=client, retries=retries)
     finally:
         bar.close()
     wall = time.perf_counter() - t0
     records = [_read_json(case_path(cases_dir, c.index)) for c in spec.cases]
     case_times = [r["timing_s"]["case"] for r in computed]
-    timing = {"mode": mode, "workers": n_workers, "wall_s": wall, "cases_s": sum(case_times),
+    # overhead_per_case_s: worker-seconds of the case phase (cluster start-up excluded) not spent inside a
+    # case, per case: scheduling, transfers, idle workers at the end. Slower cases on a worker do not show
+    # here; machgust.sweep_cli.bench_sweep compares against the serial run for that.
+    run_wall = wall - startup
+    timing = {"mode": mode, "workers": n_workers, "wall_s": wall, "startup_s": startup, "cases_s": sum(case_times),
               "case_median_s": statistics.median(case_times) if case_times else None,
-              "overhead_per_case_s": ((wall * n_workers - sum(case_times)) / len(computed)) if computed else None}
+              "overhead_per_case_s": ((run_wall * n_workers - sum(case_times)) / len(computed)) if computed else None}
     return _write_outputs(spec, out, records, computed=len(computed), skipped=len(done), timing=timing)
 
 
 _OPENBLAS_PREFIXES = ("openblas", "scipy_openblas", "scipy_openblas64_", "openblas64_")
+_blas_lock = threading.Lock()
+_blas_depth = 0
+_blas_restore: Callable[[], None] | None = None
 
 
 def _openblas_handles() -> list[tuple[Any, Any]]:
@@ -148,22 +160,114 @@ def _openblas_handles() -> list[tuple[Any, Any]]:
     return handles
 
 
+def _limit_blas_threads() -> Callable[[], None]:
+    """Put every BLAS / OpenMP pool of this process on one thread; return the function that restores them.
+
+    threadpoolctl when it is installed (OpenBLAS, MKL, BLIS and OpenMP alike), else OpenBLAS through ctypes.
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        handles = _openblas_handles()
+        before = [get() for _, get in handles]
+        for set_threads, _ in handles:
+            set_threads(1)
+
+        def restore() -> None:
+            for (set_threads, _), n in zip(handles, before, strict=True):
+                set_threads(n)
+
+        return restore
+    limits = threadpool_limits(limits=1)
+    return limits.restore_original_limits
+
+
 @contextlib.contextmanager
 def single_blas_thread() -> Iterator[None]:
-    """Run the body with OpenBLAS on one thread, as Dask workers run (OPENBLAS_NUM_THREADS=1).
+    """Run the body with BLAS (and OpenMP) on one thread, as Dask workers run (OPENBLAS_NUM_THREADS=1).
 
     Multi-threaded BLAS sums in another order, so the serial run would differ from the Dask run in the
-    last digits (and, on small matrices, is slower than one thread).
+    last digits (and, on small matrices, is slower than one thread). Re-entrant and thread-safe: the pools
+    are limited by the first body to enter and restored when the last one leaves (a worker running cases
+    on several threads).
     """
-    handles = _openblas_handles()
-    before = [get() for _, get in handles]
-    for set_threads, _ in handles:
-        set_threads(1)
+    global _blas_depth, _blas_restore
+    with _blas_lock:
+        if _blas_depth == 0:
+            _blas_restore = _limit_blas_threads()
+        _blas_depth += 1
     try:
         yield
     finally:
-        for (set_threads, _), n in zip(handles, before, strict=True):
-            set_threads(n)
+        with _blas_lock:
+            _blas_depth -= 1
+            if _blas_depth == 0 and _blas_restore is not None:
+                _blas_restore()
+                _blas_restore = None
+
+
+def run_case_single_thread(spec: SweepSpec, case: SweepCase) -> dict[str, Any]:
+    """Return :func:`machgust.sweep.run_case` run with BLAS on one thread: the task every scheduler runs.
+
+    Dask's workers already start with ``OPENBLAS_NUM_THREADS=1``; pinning here as well keeps the results
+    bitwise equal to the serial run on an existing cluster whose workers were started otherwise.
+    """
+    with single_blas_thread():
+        return run_case(spec, case)
+
+
+# Modules a case imports on first use (0.4-0.6 s of CPU): imported once when a worker starts instead of
+# inside its first case.
+_WARM_MODULES = ("machgust.psd_cli", "machgust.aero", "machgust.gaf", "machgust.structure", "machgust.frequency",
+                 "machgust.loads", "machgust.spectra", "machgust.simulate_cli", "machgust.statespace",
+                 "machgust.timeseries", "machgust.turbulence", "machgust.discrete")
+
+
+def warm_up() -> None:
+    """Import the analysis modules a case needs (a worker's first case otherwise pays for them)."""
+    for name in _WARM_MODULES:
+        importlib.import_module(name)
+
+
+def dask_setup(worker: Any = None) -> None:
+    """Dask preload hook (``preload=["machgust.sweep_cli"]``): warm a worker up when it (re)starts."""
+    warm_up()
+
+
+# Worker configuration of the local cluster (see :func:`start_local_cluster`).
+LOCAL_CLUSTER_CONFIG = {
+    # The worker's statistical profiler samples the running task's stack every 10 ms on the worker's event
+    # loop thread: a forced GIL hand-over from the compute thread 100 times a second (~200 voluntary
+    # context switches a second were measured in the case thread), costly when both cores are busy.
+    "distributed.worker.profile.enabled": False,
+    # The nanny's default MALLOC_TRIM_THRESHOLD_=65536 also freezes glibc's mmap threshold at 128 KiB, so
+    # every array above that is mmap'ed and unmapped again: ~30,000 page faults and 0.05-0.08 s of system
+    # time per 40-box SST case, against none in a plain process. Unset (an explicit environment value of
+    # the caller still wins).
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+}
+
+
+def start_local_cluster(workers: int) -> tuple[Any, Any]:
+    """Return ``(cluster, client)``: a ``LocalCluster`` of ``workers`` single-thread processes, warmed up.
+
+    The workers run without Dask's statistical profiler and without the nanny's malloc trim threshold
+    (:data:`LOCAL_CLUSTER_CONFIG`) and import the analysis modules when they start (:func:`dask_setup`),
+    also when the nanny restarts a lost one. Returns once every worker is up.
+    """
+    import dask
+    from distributed import Client, LocalCluster
+
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                               silence_logs=logging.ERROR, preload=[__name__])
+    try:
+        client = Client(cluster)
+        client.wait_for_workers(workers)
+    except BaseException:
+        cluster.close()
+        raise
+    return cluster, client
 
 
 def case_path(cases_dir: Path, index: int) -> Path:
@@ -184,13 +288,18 @@ def _existing_case(cases_dir: Path, spec: SweepSpec, case: SweepCase) -> bool:
 
 
 def _run_dask(spec: SweepSpec, todo: Sequence[SweepCase], finish: Callable[[dict[str, Any]], None], *,
-              workers: int, scheduler: str | None, client: Any, retries: int) -> tuple[str, int]:
-    """Run ``todo`` on Dask, calling ``finish`` in this process as each case completes; return mode, workers."""
+              workers: int, scheduler: str | None, client: Any, retries: int) -> tuple[str, int, float]:
+    """Run ``todo`` on Dask, calling ``finish`` in this process as each case completes.
+
+    Returns the mode, the number of worker threads and the seconds spent starting a local cluster (0 with
+    an existing one).
+    """
     try:
-        from distributed import Client, LocalCluster, as_completed
+        from distributed import Client, as_completed
     except ImportError:
         raise InputError("--workers/--scheduler: Dask is not installed (pip install 'dask[distributed]'); "
                          "--workers 1 runs without it") from None
+    t0 = time.perf_counter()
     cluster = None
     own = client is None
     if client is not None:
@@ -203,15 +312,15 @@ def _run_dask(spec: SweepSpec, todo: Sequence[SweepCase], finish: Callable[[dict
             raise InputError(f"--scheduler: cannot connect to {scheduler}: {exc}") from None
     else:
         mode = "local-cluster"
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
-                               silence_logs=logging.ERROR)
-        client = Client(cluster)
+        cluster, client = start_local_cluster(workers)
+    startup = time.perf_counter() - t0 if cluster is not None else 0.0
     try:
         n_workers = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values()))
         slim = replace(spec, cases=())  # each task carries its own case, not all of them
         run_id = uuid.uuid4().hex[:8]
-        futures = [client.submit(run_case, slim, case, key=f"machgust-sweep-{run_id}-case-{case.index:05d}",
-                                 retries=retries) for case in todo]
+        futures = [client.submit(run_case_single_thread, slim, case,
+                                 key=f"machgust-sweep-{run_id}-case-{case.index:05d}", retries=retries)
+                   for case in todo]
         for future in as_completed(futures):
             finish(future.result())
             future.release()
@@ -220,7 +329,7 @@ def _run_dask(spec: SweepSpec, todo: Sequence[SweepCase], finish: Callable[[dict
             client.close()
         if cluster is not None:
             cluster.close()
-    return mode, n_workers
+    return mode, n_workers, startup
 
 
 # --------------------------------------------------------------------------- outputs
@@ -374,34 +483,116 @@ def human_sweep(r: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def bench_sweep(spec: SweepSpec, folder: str | Path, *, workers: int = DEFAULT_WORKERS) -> dict[str, Any]:
-    """Return serial and Dask wall times of the same sweep, their ratio and the scheduling overhead.
+def bench_sweep(spec: SweepSpec, folder: str | Path, *, workers: int = DEFAULT_WORKERS,
+                repeats: int = 3) -> dict[str, Any]:
+    """Return serial, plain-process and Dask wall times of the same cases, their ratios and the overheads.
 
-    Runs the sweep serially into ``folder/serial``, then on a fresh ``LocalCluster`` of ``workers`` processes
-    into ``folder/dask`` (``wall_s`` includes starting the cluster; ``warm_wall_s`` does not), and checks that
-    both tables are identical. For the bench harness; times are measured, never asserted.
+    Each of ``repeats`` rounds runs, one after the other and on the same cases:
+
+    - serially in this process (``execute_sweep(workers=1)`` into ``folder/rN/serial``);
+    - on a fresh local cluster of ``workers`` processes (:func:`start_local_cluster`, into ``folder/rN/dask``);
+    - on a plain ``multiprocessing`` pool of ``workers`` spawned processes (nothing written): what this
+      machine gives two processes at that moment, the baseline for Dask's own cost.
+
+    Times are those of the case phase (tables, reports and plots are written afterwards and alike in every
+    mode; they are not counted). The analysis modules are imported in this process before the first round
+    and in every worker as it starts, so no timed case pays for imports. Keys ending in
+    ``_excl_startup`` leave out starting the cluster or pool (processes, imports); ``_incl_startup`` keys
+    count it. Figures are medians over the rounds (each round's in ``rounds``);
+    ``overhead_per_case_s`` is the worker-seconds per case Dask spends beyond the serial run
+    (``dask wall × workers − serial wall``, per case: scheduling, transfers, slower cases on a worker, idle
+    workers at the end), ``scheduling_overhead_per_case_s`` the part outside the cases, ``noop_task_s``
+    the throughput cost of an empty task. ``load_avg`` is the 1-minute load average before and after
+    each round (the machine may be shared). Measured, never asserted; both tables are checked to be
+    identical.
     """
-    from distributed import Client, LocalCluster
+    import multiprocessing
 
     base = Path(folder)
-    t0 = time.perf_counter()
-    serial = execute_sweep(spec, base / "serial", workers=1)
-    t1 = time.perf_counter()
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
-        t2 = time.perf_counter()
-        dask = execute_sweep(spec, base / "dask", client=client)
-        t3 = time.perf_counter()
-        n = 200
-        client.gather(client.map(_identity, range(n), pure=False))
-        round_trip = (time.perf_counter() - t3) / n
-    same = (base / "serial" / "results.csv").read_bytes() == (base / "dask" / "results.csv").read_bytes()
-    return {"cases": len(spec.cases), "workers": workers, "serial_wall_s": t1 - t0, "dask_wall_s": t3 - t1,
-            "dask_warm_wall_s": t3 - t2, "speedup": (t1 - t0) / (t3 - t1), "speedup_warm": (t1 - t0) / (t3 - t2),
-            "serial_case_median_s": serial["timing_s"]["case_median_s"],
-            "dask_case_median_s": dask["timing_s"]["case_median_s"],
-            "overhead_per_case_s": dask["timing_s"]["overhead_per_case_s"], "task_round_trip_s": round_trip,
-            "identical": same}
+    warm_up()
+    cases = list(spec.cases)
+    slim = replace(spec, cases=())
+    rounds = []
+    identical = True
+    for k in range(repeats):
+        load_before = os.getloadavg()[0]
+        serial = execute_sweep(spec, base / f"r{k}" / "serial", workers=1)["timing_s"]
+        t0 = time.perf_counter()
+        cluster, client = start_local_cluster(workers)
+        try:
+            startup = time.perf_counter() - t0
+            dask = execute_sweep(spec, base / f"r{k}" / "dask", client=client)["timing_s"]
+            n = 200
+            t1 = time.perf_counter()
+            client.gather(client.map(_identity, range(n), pure=False))
+            noop = (time.perf_counter() - t1) / n
+        finally:
+            client.close()
+            cluster.close()
+        ctx = multiprocessing.get_context("spawn")
+        barrier = ctx.Barrier(workers + 1)
+        t0 = time.perf_counter()
+        with _environ(_SINGLE_THREAD_ENV), ctx.Pool(workers, initializer=_plain_worker_start,
+                                                     initargs=(barrier,)) as pool:
+            barrier.wait(timeout=300)
+            pool_startup = time.perf_counter() - t0
+            t1 = time.perf_counter()
+            plain_cases = [r["timing_s"]["case"] for r in
+                           pool.imap_unordered(_plain_case, [(slim, c) for c in cases], chunksize=1)]
+            plain_wall = time.perf_counter() - t1
+        a = (base / f"r{k}" / "serial" / "results.csv").read_bytes()
+        identical = identical and a == (base / f"r{k}" / "dask" / "results.csv").read_bytes()
+        rounds.append({
+            "serial_wall_s": serial["wall_s"], "dask_wall_excl_startup_s": dask["wall_s"],
+            "dask_startup_s": startup, "dask_wall_incl_startup_s": startup + dask["wall_s"],
+            "plain_wall_excl_startup_s": plain_wall, "plain_startup_s": pool_startup,
+            "serial_case_median_s": serial["case_median_s"], "dask_case_median_s": dask["case_median_s"],
+            "plain_case_median_s": statistics.median(plain_cases),
+            "scheduling_overhead_per_case_s": dask["overhead_per_case_s"], "noop_task_s": noop,
+            "load_avg": [load_before, os.getloadavg()[0]]})
+    out: dict[str, Any] = {"cases": len(cases), "workers": workers, "repeats": repeats, "cpu_count": os.cpu_count()}
+    for key in rounds[0]:
+        if key != "load_avg":
+            out[key] = statistics.median(r[key] for r in rounds)
+    ratio = lambda num, den: statistics.median(r[num] / r[den] for r in rounds)  # noqa: E731
+    out["speedup_excl_startup"] = ratio("serial_wall_s", "dask_wall_excl_startup_s")
+    out["speedup_incl_startup"] = ratio("serial_wall_s", "dask_wall_incl_startup_s")
+    out["plain_speedup_excl_startup"] = ratio("serial_wall_s", "plain_wall_excl_startup_s")
+    out["dask_vs_plain"] = ratio("plain_wall_excl_startup_s", "dask_wall_excl_startup_s")
+    out["overhead_per_case_s"] = statistics.median(
+        (r["dask_wall_excl_startup_s"] * workers - r["serial_wall_s"]) / len(cases) for r in rounds)
+    out["load_avg"] = [r["load_avg"] for r in rounds]
+    out["identical"] = identical
+    out["rounds"] = rounds
+    return out
+
+
+# The thread settings Dask's nanny gives its workers, for the plain processes (set before they import numpy).
+_SINGLE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+
+
+@contextlib.contextmanager
+def _environ(values: Mapping[str, str]) -> Iterator[None]:
+    """Set environment variables of this process for the body (processes started in it inherit them)."""
+    before = {k: os.environ.get(k) for k in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for k, v in before.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _plain_worker_start(barrier: Any) -> None:
+    warm_up()
+    barrier.wait(timeout=300)
+
+
+def _plain_case(args: tuple[SweepSpec, SweepCase]) -> dict[str, Any]:
+    return run_case_single_thread(*args)
 
 
 def _identity(x: Any) -> Any:
