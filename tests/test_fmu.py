@@ -235,6 +235,43 @@ def test_seed_scenario_export_equals_stepper(tmp_path, monkeypatch):
         assert np.array_equal(got, Stepper(model).run(w))
 
 
+def test_sst_fmu_equals_simulate_gust_csv(tmp_path, monkeypatch):
+    # Issue 9 bar, literally: the SST FMU driven through fmpy by an external gust equals
+    # `machgust simulate --gust-csv … --output-csv …` on the same gust, every output (1e-9 relative;
+    # with the compiled backend the two give the same bits).
+    import csv
+
+    from machgust import _native, simulate_cli
+    from machgust.cli import main
+    from machgust.fmu_cli import run_export
+    from machgust.scenario import load_scenario
+
+    sc = load_scenario(ROOT / "scenarios" / "sst_m27.toml")
+    tm = simulate_cli.build_time_model(sc, dt_s=0.005)
+    monkeypatch.setattr(simulate_cli, "build_time_model", lambda *a, **k: tm)  # build once
+    result = run_export(argparse.Namespace(scenario=sc, output=str(tmp_path / "sst.fmu"), fmi=2, dt_s=0.005))
+    n = 800
+    w = 1.5 * gust_record(n)
+    gust_csv, out_csv = tmp_path / "gust.csv", tmp_path / "out.csv"
+    gust_csv.write_text("t_s,w_mps\n" + "".join(f"{k * 0.005!r},{float(wk)!r}\n" for k, wk in enumerate(w)))
+    assert main(["simulate", str(ROOT / "scenarios" / "sst_m27.toml"), "--gust-csv", str(gust_csv),
+                 "--output-csv", str(out_csv)]) == 0
+    with out_csv.open() as fh:
+        rows = list(csv.DictReader(fh))
+    names = [nm for nm in tm.discrete.output_names if not nm.startswith("q_")]
+    expected = np.array([[float(r[nm]) for nm in names] for r in rows])
+    assert expected.shape == (n, len(names))
+    slave = Slave(result["path"])
+    slave.init()
+    got_all = drive(slave, w, dt=0.005)
+    slave.free()
+    got = got_all[:, [tm.discrete.output_names.index(nm) for nm in names]]
+    err = np.abs(got - expected) / np.abs(expected).max(axis=0)
+    assert err.max() < 1e-9, dict(zip(names, err.max(axis=0), strict=True))
+    if _native.backend() == "c":
+        assert np.array_equal(got, expected)
+
+
 @pytest.mark.slow
 def test_internal_turbulence_rms_in_interval(fmus):
     from machgust.timeseries import joint_system, rms_interval, stationary_rms, statistical_bandwidth_hz
