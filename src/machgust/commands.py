@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -138,7 +139,29 @@ def run_bench(args: argparse.Namespace) -> dict[str, Any]:
             result["fmu"] = bench_fmu(args.scenario, quick=args.quick)
         except FmuBuildError as exc:  # no C compiler: say so instead of a number
             result["fmu"] = {"problem": str(exc)}
+        result["sweep"] = _bench_sweep(args.scenario, repeats=1 if args.quick else 3)
     return result
+
+
+def _bench_sweep(scenario, repeats: int) -> dict[str, Any]:
+    """Return :func:`machgust.sweep_cli.bench_sweep` on 12 psd cases of ``scenario`` (4 Mach numbers ×
+    3 altitudes around its flight condition, 40 chordwise boxes) on 2 workers."""
+    import tempfile
+
+    from .schema import FT
+    from .sweep import load_sweep
+    from .sweep_cli import bench_sweep
+
+    m, alt_ft = scenario.flight.mach, scenario.flight.altitude_m / FT
+    machs = [round(m + d, 3) for d in (-0.15, -0.05, 0.05, 0.15)]
+    alts = [round(alt_ft + d) for d in (-4000.0, -2000.0, 0.0)]
+    with tempfile.TemporaryDirectory(prefix="machgust-bench-sweep-") as folder:
+        path = Path(folder) / "bench_sweep.toml"
+        path.write_text(f'base = "{Path(scenario.source).resolve().as_posix()}"\nrun = "psd"\nseed = 0\n[grid]\n'
+                        f'"aero.chordwise_boxes" = [40]\n"flight.mach" = {machs}\n"flight.altitude_ft" = {alts}\n')
+        out = bench_sweep(load_sweep(path), Path(folder) / "out", workers=2, repeats=repeats)
+    out.pop("rounds", None)
+    return out
 
 
 def human_bench(r: dict[str, Any]) -> str:
@@ -177,6 +200,14 @@ def human_bench(r: dict[str, Any]) -> str:
         from .fmu_bench import human_bench_fmu
 
         lines.append(f"FMU: {fm['problem']}" if "problem" in fm else human_bench_fmu(fm))
+    sw = r.get("sweep")
+    if sw:
+        lines.append(f"sweep, {sw['cases']} psd cases on {sw['workers']} Dask workers: serial "
+                     f"{sw['serial_wall_s']:.2f} s, "
+                     f"Dask {sw['dask_wall_excl_startup_s']:.2f} s (× {sw['speedup_excl_startup']:.2f}; with the "
+                     f"{sw['dask_startup_s']:.1f}-s cluster start-up × {sw['speedup_incl_startup']:.2f}; goal ≥ 1.7), "
+                     f"plain processes × {sw['plain_speedup_excl_startup']:.2f}, overhead "
+                     f"{sw['overhead_per_case_s']:.3f} s per case, identical tables {sw['identical']}")
     return "\n".join(lines)
 
 
