@@ -160,6 +160,32 @@ def bench_timedomain(scenario, dt_s: float = 0.005, hours: float = 1.0, repeats:
             "compiled_step_us": None if t_cstep is None else 1e6 * t_cstep}
 
 
+def bench_rfa(scenario, repeats: int = 3) -> dict[str, Any]:
+    """Return the rational-fit timings on the scenario's time-model table (generalized-force rows:
+    modes + gust zones, 40 k): Roger with 6 and with 4 optimised lags (median of ``repeats``), and
+    the search for the smallest minimum-state fit reaching the 4-lag Roger error (``fit --compare``)."""
+    from . import rfa
+    from .simulate_cli import build_time_model, compare_fits
+
+    table = build_time_model(scenario).continuous.table
+    n_h = table.n_modes
+    q = table.q[:, :n_h]
+    q = q / np.abs(q).max()
+    zone = np.r_[np.zeros(n_h, bool), np.ones(q.shape[2] - n_h, bool)]
+    w = rfa.Weights(per_element=rfa.relative_element_weights(q))
+    out: dict[str, Any] = {"modes": n_h, "zones": int(zone.sum()), "n_k": int(table.k.size)}
+    for lags in (6, 4):
+        out[f"roger_{lags}_lags_s"] = median_seconds(
+            lambda n=lags: rfa.fit_roger(q, table.k, n_lags=n, optimize_lags=True, weights=w, no_a2=zone, no_a1=zone),
+            repeats)
+    cmp = compare_fits(table, roger_lags=4)
+    out["minimum_state_search_s"] = cmp["minimum_state"]["search_s"]
+    out["minimum_state_states"] = cmp["minimum_state"]["states"]
+    out["roger_4_lags_states"] = cmp["roger"]["states"]
+    out["goal_roger_s"], out["goal_minimum_state_s"] = 2.0, 10.0
+    return out
+
+
 def bench_cosim(scenario, dt_s: float = 1.0 / 200.0, duration_s: float = 20.0) -> dict[str, Any]:
     """Return coupled JSBSim + machgust steps/s against JSBSim alone (the peer), same aircraft and dt."""
     from .cosim import cosim, plain_jsbsim_steps_per_s

@@ -122,8 +122,9 @@ def run_bench(args: argparse.Namespace) -> dict[str, Any]:
     result["gaf"] = bench_gaf(args.scenario, modal_model_of(args.scenario), n_k=8 if args.quick else 40,
                               repeats=args.repeats)
     if args.scenario.structure is not None:
-        from .bench import bench_timedomain
+        from .bench import bench_rfa, bench_timedomain
 
+        result["rfa"] = bench_rfa(args.scenario, repeats=1 if args.quick else 3)
         result["timedomain"] = bench_timedomain(args.scenario, hours=0.1 if args.quick else 1.0)
         from .bench import bench_cosim
 
@@ -178,6 +179,12 @@ def human_bench(r: dict[str, Any]) -> str:
     ga = r["gaf"]
     lines.append(f"GAFs, {ga['modes']} modes + gust, {ga['n_k']} k, {ga['boxes']} boxes: {ga['gaf_s']:.2f} s vs "
                  f"Mach-box solves alone {ga['machbox_s']:.2f} s: overhead {100 * ga['overhead']:.1f} % (goal < 20 %)")
+    rf = r.get("rfa")
+    if rf:
+        lines.append(f"rational fit, {rf['modes']} modes + {rf['zones']} gust zones, {rf['n_k']} k: Roger 6 lags "
+                     f"{rf['roger_6_lags_s']:.2f} s, 4 lags {rf['roger_4_lags_s']:.2f} s (goal < 2 s); minimum-state "
+                     f"reaching the 4-lag error with {rf['minimum_state_states']} states instead of "
+                     f"{rf['roger_4_lags_states']}: search {rf['minimum_state_search_s']:.2f} s (goal < 10 s)")
     td = r.get("timedomain")
     if td:
         lines.append(f"time domain ({td['states']} states, {td['zones']} gust zones, dt {td['dt_s']} s, "
