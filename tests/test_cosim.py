@@ -13,11 +13,17 @@ from machgust.errors import InputError, ModelError
 from machgust.scenario import load_scenario
 
 SST = Path(__file__).parents[1] / "scenarios" / "sst_m27.toml"
+CONCORDE = Path(__file__).parents[1] / "scenarios" / "concorde_m20.toml"
 
 
 @pytest.fixture(scope="module")
 def sst():
     return load_scenario(SST)
+
+
+@pytest.fixture(scope="module")
+def concorde():
+    return load_scenario(CONCORDE)
 
 
 def test_generated_sst_trims(sst):
@@ -44,18 +50,75 @@ def test_rigid_cosim_equals_plain_jsbsim(sst):
     assert np.array_equal(y, r.y[:, 0])
 
 
-def test_bad_aircraft_and_failed_trim(sst):
+def test_bad_aircraft_and_failed_trim(sst, concorde):
     with pytest.raises(InputError, match="generated, Concorde"):
         cosim(sst, "XB-71", 1.0, elastic=False)
-    with pytest.raises(ModelError, match="trim failed at M 2.7"):
+    # The Concorde takes the scenario's mass: the SST's 300 t is beyond its full tanks.
+    with pytest.raises(InputError, match="outside what the bundled Concorde weighs"):
         cosim(sst, "Concorde", 1.0, elastic=False)
+    fdm = load_fdm(concorde, "Concorde", Path(tempfile.mkdtemp()), 1.0 / 120.0)
+    with pytest.raises(ModelError, match="trim failed at M 2.7"):
+        trim(fdm, 2.7, 61000.0)
 
 
-@pytest.mark.xfail(strict=True, reason="Earth curvature: JSBSim's trim (q = 0) on the round Earth climbs "
-                   "V²t²/2R ≈ 350 ft in 60 s at M 2.7; measured, not a machgust effect")
+def test_concorde_takes_the_structural_mass_and_pitch_inertia(concorde):
+    from machgust.structure import scenario_modal_model
+
+    m = scenario_modal_model(concorde)
+    fdm = load_fdm(concorde, "Concorde", Path(tempfile.mkdtemp()), 1.0 / 120.0)
+    alpha, throttle, elev = trim(fdm, 2.0, 55000.0)
+    assert fdm["inertia/mass-slugs"] * 14.59390293720636 == pytest.approx(m.mass_kg, rel=1e-7)
+    assert fdm["inertia/iyy-slugs_ft2"] * 1.3558179483314004 == pytest.approx(m.iyy_cg_kgm2, rel=1e-7)
+    assert 0.0 < alpha < 5.0 and 0.0 < throttle < 1.0  # measured: 1.92°, 0.928, elevator −6.31°
+
+
+def test_rigid_concorde_cosim_equals_plain_jsbsim(concorde):
+    from machgust.structure import scenario_modal_model
+
+    dt, n = 1.0 / 120.0, 600
+    r = cosim(concorde, "Concorde", n * dt, dt, discrete_gust_h_ft=300.0, elastic=False)
+    fdm = load_fdm(concorde, "Concorde", Path(tempfile.mkdtemp()), dt)
+    trim(fdm, 2.0, 55000.0)
+    nz0 = fdm["accelerations/Nz"]
+    delay = scenario_modal_model(concorde).x_cg_m / concorde.flight.velocity_mps / dt
+    w_cg = np.interp(np.arange(n) - delay, np.arange(n), r.w_mps, left=0.0)
+    y = np.empty(n)
+    for i in range(n):
+        fdm["atmosphere/gust-down-fps"] = float(-w_cg[i] / FT)
+        fdm.run()
+        y[i] = fdm["accelerations/Nz"] - nz0
+    assert np.abs(y).max() > 0.01 and np.array_equal(y, r.y[:, 0])
+
+
 def test_no_gust_holds_60_s(sst):
-    r = cosim(sst, "generated", 60.0, elastic=False, gust=False)
-    assert abs(r.drift_altitude_ft) < 50.0 and abs(r.drift_mach) < 0.005
+    # Issue 8 bar: |Δh| < 50 ft, |ΔM| < 0.005 in 60 s. JSBSim's own trim (q = 0) climbed V²t²/2R ≈ 350 ft
+    # over the round Earth; the round-Earth trim (q₀ = −V/R) measured 2.4 ft, ΔM −9e-6, rigid and elastic.
+    for elastic in (False, True):
+        r = cosim(sst, "generated", 60.0, elastic=elastic, gust=False)
+        assert abs(r.drift_altitude_ft) < 50.0 and abs(r.drift_mach) < 0.005, (elastic, r.drift_altitude_ft)
+
+
+def test_no_gust_holds_60_s_concorde(concorde):
+    # The bundled Concorde at M 2.0 / 55,000 ft, 140 t: measured 1.8 ft, ΔM −4e-5, rigid and elastic.
+    for elastic in (False, True):
+        r = cosim(concorde, "Concorde", 60.0, elastic=elastic, gust=False)
+        assert abs(r.drift_altitude_ft) < 50.0 and abs(r.drift_mach) < 0.005, (elastic, r.drift_altitude_ft)
+
+
+def test_round_earth_trim_pitches_with_the_horizon(sst):
+    # The trimmed state is the round-Earth equilibrium: q = −V/R relative to the Earth, body
+    # accelerations zero, and the attitude then stays on the local horizon (θ constant).
+    fdm = load_fdm(sst, "generated", Path(tempfile.mkdtemp()), 1.0 / 120.0)
+    trim(fdm, 2.7, 61000.0)
+    v, r = fdm["velocities/vt-fps"], fdm["position/radius-to-vehicle-ft"]
+    assert fdm["velocities/q-rad_sec"] == pytest.approx(-v / r, rel=1e-9)
+    for p in ("udot-ft_sec2", "wdot-ft_sec2"):
+        assert abs(fdm[f"accelerations/{p}"]) < 1e-8
+    assert abs(fdm["accelerations/qdot-rad_sec2"]) < 1e-10
+    th0 = fdm["attitude/theta-rad"]
+    for _ in range(1200):
+        fdm.run()
+    assert abs(fdm["attitude/theta-rad"] - th0) < 1e-5  # q = 0 instead: θ grows by V t/R = 1.2e-3 in 10 s
 
 
 def _linear_peaks(sst, w, dt):
@@ -64,6 +127,33 @@ def _linear_peaks(sst, w, dt):
 
     dm = build_time_model(sst, dt_s=dt).discrete
     return dm, Stepper(dm).run(w)
+
+
+_PEAKS = ("cg_accel_g", "pilot_accel_g", "pivot_shear_N", "pivot_bending_Nm", "pivot_torque_Nm")
+
+
+def _peak_errors(scenario, aircraft, h_ft, dt=1.0 / 200.0):
+    r = cosim(scenario, aircraft, duration_s=4.0, dt_s=dt, discrete_gust_h_ft=h_ft, elastic=True)
+    dm, ys = _linear_peaks(scenario, r.w_mps, dt)
+    return {name: np.abs(r.y[:, r.names.index(name)]).max() / np.abs(ys[:, dm.output_names.index(name)]).max() - 1.0
+            for name in _PEAKS}
+
+
+def test_concorde_scenario_block_matches_its_linear_model(concorde):
+    # The decomposition on the Concorde scenario (planform, structure, M 2.0) with the generated
+    # aircraft, whose JSBSim quasi-steady part is the Mach box's: measured all peaks within 0.16 %.
+    for h in (350.0, 100.0):
+        err = _peak_errors(concorde, "generated", h)
+        assert all(abs(e) < 0.05 for e in err.values()), (h, err)
+
+
+@pytest.mark.xfail(strict=True, reason="bundled Concorde: JSBSim's own quasi-steady tables (CLα 4.35, CMα −1.05, "
+                   "CMq + CMα̇ −25 /rad) stand in for the Mach box's (2.03, −0.134, −0.33); measured H = 350 ft: "
+                   "pivot bending +8.6 %, cg −6.6 %; H = 100 ft: within 5 % (shear −5.0 %)")
+def test_concorde_one_minus_cosine_peaks_match_the_linear_model(concorde):
+    for h in (350.0, 100.0):
+        err = _peak_errors(concorde, "Concorde", h)
+        assert all(abs(e) < 0.05 for e in err.values()), (h, err)
 
 
 def test_small_one_minus_cosine_gust_matches_the_linear_simulation(sst):

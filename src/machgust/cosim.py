@@ -7,22 +7,48 @@ Decomposition (nothing is counted twice):
   uniform gust ``atmosphere/gust-down-fps`` through α at the c.g.
 - machgust adds only what that lacks — elastic modes and unsteady (lag) aerodynamics with gust
   penetration — as ΔL, ΔM through the external reactions ``machgust_lift``/``machgust_moment``:
-  the unsteady + elastic force on the rigid modes MINUS the rigid quasi-steady part JSBSim already
-  applies (the same Mach-box CLα, CMα, CMq, CMα̇ written into the generated XML, evaluated on
-  JSBSim's own α, q and α̇ of the step).
-- The same frozen gust field drives both: machgust's zones see w(t − x_z/U) (w at x = 0); JSBSim
-  sees the value at the c.g., w(t − x_cg/U), with the sign flipped (machgust's w is positive up,
-  JSBSim's gust is positive down in NED).
+  the block's whole unsteady + elastic force on the rigid modes MINUS machgust's own rigid
+  quasi-steady part, qS[CLα Δα + (CLq Δq + CLα̇ α̇)c/2U] and CM likewise, with the Mach-box
+  derivatives of the scenario about its structural c.g. (:func:`machgust.jsbsim_aircraft.rigid_aero`),
+  evaluated on JSBSim's own α, q and α̇ of the step (Δ: from trim; α includes the gust at the c.g.).
+- The same frozen gust field drives both, in the scenario's coordinates: machgust's zones see
+  w(t − x_z/U) (w at x = 0); JSBSim sees the value at the structural c.g., w(t − x_cg/U), with the
+  sign flipped (machgust's w is positive up, JSBSim's gust is positive down in NED).
+
+The two aircraft differ only in what JSBSim's quasi-steady part is:
+
+- **generated** (:mod:`machgust.jsbsim_aircraft`): its XML carries exactly those Mach-box derivatives,
+  so JSBSim's quasi-steady lift and moment are the ones subtracted, and JSBSim + ΔL is the block's
+  total: the linear model's airplane.
+- **Concorde** (bundled, GPL; transformed at run time in a temporary folder): JSBSim applies its own
+  tables. ΔL is still block total − Mach-box quasi-steady, i.e. only the unsteady and elastic
+  increment over a quasi-steady rigid airplane; JSBSim's tables take the Mach box's place for the
+  quasi-steady rigid part, so nothing counts twice, but the rigid airplane is JSBSim's: at M 2.0 /
+  55,000 ft its CLα 4.35, CMα −1.05 (about its c.g.), CMq + CMα̇ −25 per rad against the Mach box's
+  2.03, −0.134, −0.33 (c = 27.66 m both). That difference is the approximation. Reference points and
+  inertia are aligned to the scenario's structural model: JSBSim's c.g. (33.3 m from its nose) stands
+  for the structural c.g. (42.6 m from the scenario's nose; the gust delay uses the latter, ΔL acts at
+  JSBSim's c.g., ΔM is about it); its fuel is set so that its mass is the structural 140 t (full
+  tanks: 185 t) and its empty I_yy shifted in the copy so that its total I_yy is the structural
+  1.89e7 kg m² (as loaded: 3.12e7), so the same ΔL, ΔM give JSBSim the rigid accelerations the block
+  assumes.
 
 With ``elastic=False`` the external reactions stay exactly zero and the run equals plain JSBSim bit
 for bit (same dt, same gust).
 
+Trim (:func:`trim`): JSBSim's own full trim, then a Newton iteration on the round-Earth equilibrium
+(q₀ = −V/R, so that the attitude follows the local horizon; :func:`_round_earth_trim`). The block's
+rigid inputs are relative to that equilibrium (θ − θ₀, q − q₀).
+
 The exchange is implicit in the rigid accelerations (:class:`_Exchange`): the block's ḧ and q̇
 inputs are solved, in the same step, from its own lift and moment on the rigid modes
-(m ḧ = L, I_yy q̇ = M, a 2 × 2 solve through the block's feed-through), while θ, ḣ and q come from
-JSBSim's state. The explicit exchange it replaces (ḧ by differencing JSBSim's ḣ, JSBSim's q̇ of the
-previous step) put turbulence pivot bending 37 % above the linear model because the inertial relief
-nearly cancels the aerodynamic bending; measured now within 2 %.
+(m ḧ = L, I_yy q̇ = M with the structural model's m and I_yy, a 2 × 2 solve through the block's
+feed-through), while θ, ḣ and q come from JSBSim's state. For the Concorde, whose JSBSim lift differs
+from the block's by the quasi-steady difference, this keeps the block's loads self-consistent (its
+inertial relief balances its own aerodynamic forces, as in the linear model) rather than following
+JSBSim's acceleration. The explicit exchange it replaces (ḧ by differencing JSBSim's ḣ, JSBSim's q̇ of
+the previous step) put turbulence pivot bending 37 % above the linear model because the inertial
+relief nearly cancels the aerodynamic bending; measured now within 2 %.
 
 Speed: the loop body runs in a small CPython extension (``csrc/cosim_step.c``, built with gcc on
 first use, :mod:`machgust._cosim_native`): four property reads, one call, three property writes and
@@ -31,7 +57,7 @@ alone peer :func:`plain_jsbsim_steps_per_s`) holds OpenBLAS to one thread (:func
 
 The machgust block is :func:`machgust.statespace.assemble_cosim`: the free model's fitted
 aerodynamics with the rigid plunge and pitch as inputs from JSBSim and the flexible modes and lag
-states as its own states (generated aircraft only, for now).
+states as its own states.
 """
 
 from __future__ import annotations
@@ -55,6 +81,8 @@ log = logging.getLogger(__name__)
 
 AIRCRAFT = ("generated", "Concorde")
 FT = 0.3048
+LB = 0.45359237
+SLUGFT2 = 1.3558179483314004
 CONCORDE_FORCES = """
        <force name="machgust_lift" frame="WIND">
          <location unit="IN"><x>1299.4</x><y>0</y><z>-32.5</z></location>
@@ -99,8 +127,11 @@ def bundled_root() -> Path:
     return Path(jsbsim.__file__).parent
 
 
-def _concorde_copy(tmp: Path) -> tuple[str, Path, Path, Path]:
-    """Copy the bundled Concorde.xml (GPL, never into the repository) with machgust's reactions added."""
+def _concorde_copy(tmp: Path, iyy_add_slugft2: float = 0.0) -> tuple[str, Path, Path, Path]:
+    """Copy the bundled Concorde.xml (GPL, never into the repository) into ``tmp`` with machgust's reactions
+    added and ``iyy_add_slugft2`` added to its empty-aircraft I_yy (see :func:`_match_concorde_mass`)."""
+    import re
+
     root = bundled_root()
     src = root / "aircraft" / "Concorde" / "Concorde.xml"
     text = src.read_text()
@@ -109,10 +140,47 @@ def _concorde_copy(tmp: Path) -> tuple[str, Path, Path, Path]:
         text = text.replace(tag, tag + CONCORDE_FORCES, 1)
     else:
         text = text.replace("<propulsion>", f"{tag}{CONCORDE_FORCES}</external_reactions>\n<propulsion>", 1)
+    if iyy_add_slugft2:
+        pat = re.compile(r'(<iyy unit="SLUG\*FT2">\s*)([-+0-9.eE]+)(\s*</iyy>)')
+        found = pat.search(text)
+        if found is None:
+            raise ModelError(f"{src}: no <iyy unit=\"SLUG*FT2\"> to adjust")
+        text = pat.sub(lambda mm: f"{mm.group(1)}{float(mm.group(2)) + iyy_add_slugft2!r}{mm.group(3)}", text, count=1)
     dst = tmp / "aircraft" / "Concorde"
-    dst.mkdir(parents=True)
+    dst.mkdir(parents=True, exist_ok=True)
     (dst / "Concorde.xml").write_text(text)
     return "Concorde", tmp / "aircraft", root / "engine", root / "systems"
+
+
+def _tank_nodes(fdm) -> list:
+    """Return the property nodes of the fuel tanks' contents [lbs]."""
+    pm = fdm.get_property_manager()
+    names = sorted({ln.split(" ")[0] for ln in fdm.query_property_catalog("propulsion/tank").split("\n")
+                    if ln.split(" ")[0].endswith("/contents-lbs")})
+    return [pm.get_node(nm, False) for nm in names]
+
+
+def _match_concorde_mass(fdm, mass_kg: float) -> None:
+    """Set the Concorde's fuel, every tank by the same fraction of its contents, so that its mass is the
+    structural model's ``mass_kg`` (the block's m; see the module docstring, "Concorde").
+
+    Raises
+    ------
+    InputError
+        If that needs less than no fuel or more than the tanks hold.
+    """
+    tanks = _tank_nodes(fdm)
+    full = [t.get_double_value() for t in tanks]
+    fdm.run_ic()
+    dry_lb = fdm["inertia/weight-lbs"] - sum(full)
+    fuel_lb = mass_kg / LB - dry_lb
+    if not (0.0 <= fuel_lb <= sum(full)):
+        lo, hi = dry_lb * LB / 1000, (dry_lb + sum(full)) * LB / 1000
+        raise InputError(f"Concorde: the scenario's mass {mass_kg / 1000:.1f} t is outside what the bundled Concorde "
+                         f"weighs with empty to full tanks ({lo:.1f}–{hi:.1f} t)")
+    for t, c in zip(tanks, full, strict=True):
+        t.set_double_value(c * fuel_lb / sum(full))
+    fdm.run_ic()
 
 
 @contextlib.contextmanager
@@ -174,24 +242,41 @@ def single_threaded_blas():
 
 
 def load_fdm(scenario, aircraft: str, tmp: Path, dt_s: float):
-    """Return a JSBSim FGFDMExec with ``aircraft`` loaded from a temporary folder, at step ``dt_s``."""
+    """Return a JSBSim FGFDMExec with ``aircraft`` loaded from a temporary folder, at step ``dt_s``.
+
+    The bundled Concorde gets the scenario's rigid-body mass and pitch inertia when the scenario has a
+    ``[structure]``: fuel in every tank by the same fraction for the mass, its empty-aircraft I_yy
+    shifted in the temporary copy for the total I_yy (:func:`_match_concorde_mass`; a second load).
+    """
     import jsbsim
 
     if aircraft not in AIRCRAFT:
         raise InputError(f"--aircraft: {aircraft!r} is not one of {', '.join(AIRCRAFT)}")
+
+    def load(name, adir, edir, sdir):
+        with _stdout_to_stderr():  # JSBSim prints its banner and notes on stdout, where JSON goes
+            fdm = jsbsim.FGFDMExec(None)
+            fdm.set_debug_level(0)
+            loaded = fdm.load_model_with_paths(name, str(adir), str(edir), str(sdir))
+        if not loaded:
+            raise ModelError(f"JSBSim could not load {aircraft} from {adir}")
+        return fdm
+
     if aircraft == "Concorde":
-        name, adir, edir, sdir = _concorde_copy(tmp)
+        fdm = load(*_concorde_copy(tmp))
+        if scenario.structure is not None:
+            from .structure import scenario_modal_model
+
+            model = scenario_modal_model(scenario)
+            _match_concorde_mass(fdm, model.mass_kg)
+            add = model.iyy_cg_kgm2 / SLUGFT2 - fdm["inertia/iyy-slugs_ft2"]
+            fdm = load(*_concorde_copy(tmp, add))
+            _match_concorde_mass(fdm, model.mass_kg)
     else:
         from .jsbsim_aircraft import write_aircraft
 
         g = write_aircraft(scenario, tmp)
-        name, adir, edir, sdir = g.name, g.aircraft_dir, g.engine_dir, g.aircraft_dir
-    with _stdout_to_stderr():  # JSBSim prints its banner and notes on stdout, where JSON goes
-        fdm = jsbsim.FGFDMExec(None)
-        fdm.set_debug_level(0)
-        loaded = fdm.load_model_with_paths(name, str(adir), str(edir), str(sdir))
-    if not loaded:
-        raise ModelError(f"JSBSim could not load {aircraft} from {adir}")
+        fdm = load(g.name, g.aircraft_dir, g.engine_dir, g.aircraft_dir)
     fdm.set_dt(dt_s)
     if abs(fdm.get_delta_t() - dt_s) > 1e-15:
         raise InputError(f"--dt-s: JSBSim runs at {fdm.get_delta_t()} s, not the requested {dt_s} s")
@@ -199,7 +284,24 @@ def load_fdm(scenario, aircraft: str, tmp: Path, dt_s: float):
 
 
 def trim(fdm, mach: float, altitude_ft: float) -> tuple[float, float, float]:
-    """Trim ``fdm`` in level flight and return (α [deg], throttle [-], elevator [deg])."""
+    """Trim ``fdm`` in steady level flight over JSBSim's round Earth; return (α [deg], throttle [-],
+    elevator [deg]).
+
+    Two stages:
+
+    1. JSBSim's own full trim (``simulation/do_simple_trim = 1``) from the initial condition (equator,
+       heading north, γ = 0). It zeroes p, q, r (FGTrim::DoTrim), so its solution flies straight in
+       the Earth-fixed frame while the Earth curves away beneath: Δh ≈ V²t²/2R, 350 ft in 60 s at
+       M 2.7, growing into a phugoid.
+    2. :func:`_round_earth_trim`: a Newton iteration with JSBSim as the function, from stage 1's
+       controls, on the state of steady level flight over the round Earth. Its pitch rate relative
+       to the Earth is q₀ = −V/R (nose-down, so the attitude follows the local horizon; R = the c.g.'s
+       distance from the Earth's centre), which gives the lift m(g − V²/R) and a pitch-damping moment
+       that the pitch trim takes out. Heading north at the equator the Coriolis acceleration 2Ω × V
+       is zero (Ω ∥ V).
+
+    The trimmed state has q = q₀, not 0: the co-simulation feeds machgust's block q − q₀.
+    """
     import jsbsim
 
     fdm["ic/lat-geod-deg"] = 0.0  # before ic/mach (JSBSim NOTES), heading north at the equator
@@ -214,8 +316,92 @@ def trim(fdm, mach: float, altitude_ft: float) -> tuple[float, float, float]:
         fdm["simulation/do_simple_trim"] = 1
     except jsbsim.TrimFailureError as e:
         raise ModelError(f"JSBSim trim failed at M {mach:g}, {altitude_ft:.0f} ft: {e}") from None
+    _round_earth_trim(fdm, mach, altitude_ft)
     fdm["propulsion/fuel_freeze"] = 1  # no fuel burn: the mass must match the structural model
     return fdm["aero/alpha-deg"], fdm["fcs/throttle-cmd-norm[0]"], fdm["fcs/elevator-pos-deg"]
+
+
+_TRIM_STATES = ("accelerations/udot-ft_sec2", "accelerations/wdot-ft_sec2", "accelerations/qdot-rad_sec2",
+                "accelerations/vdot-ft_sec2", "accelerations/pdot-rad_sec2", "accelerations/rdot-rad_sec2")
+"""The body-axis accelerations the round-Earth trim zeroes (JSBSim's: derivatives of the Earth-relative
+velocity and rates in body axes)."""
+_TRIM_TOL = np.array([1e-8, 1e-8, 1e-10, 1e-8, 1e-10, 1e-10])
+"""Convergence bounds of :data:`_TRIM_STATES` [ft/s², rad/s²]."""
+_TRIM_FLOOR = np.array([1e-8, 1e-8, 1e-10, 1e-3, 1e-4, 1e-4])
+"""What may remain when no control reduces it further: the longitudinal bounds as above, the lateral ones
+JSBSim's own trim tolerances (FGTrimAxis: 1e-3 ft/s², 1e-4 rad/s²)."""
+_TRIM_STEP = np.array([1e-5, 1e-4, 1e-4, 1e-5, 1e-4, 1e-4])
+"""Finite-difference steps of the controls (α [rad], throttle, pitch trim, φ [rad], aileron, rudder)."""
+
+
+def _round_earth_trim(fdm, mach: float, altitude_ft: float, max_iterations: int = 12) -> np.ndarray:
+    """Refine JSBSim's trim to steady level flight over the round Earth; return the residuals (6,).
+
+    Unknowns: α (``ic/alpha-rad``, γ held at 0), the common throttle, the pitch trim, φ, aileron and
+    rudder (the controls of JSBSim's full trim); equations: u̇, ẇ, q̇, v̇, ṗ, ṙ = 0 with the initial
+    body rates (0, q₀, 0), q₀ = −V/R. Each evaluation re-initialises JSBSim from the initial
+    condition and runs one frame with integration suspended and the trim status on (engines at
+    their steady state for the throttle, as JSBSim's trim does), twice so that the FCS settles.
+    Newton with a forward-difference Jacobian, solved in the least-squares sense (a control with no
+    effect, e.g. the generated aircraft's aileron, gets no update). No feedback acts after this:
+    the run starts from the equilibrium and is left alone.
+
+    Raises
+    ------
+    ModelError
+        If the iteration does not converge or a control leaves its range.
+    """
+    n_eng = fdm.get_propulsion().get_num_engines()
+    vel = math.sqrt(sum(fdm[f"velocities/{c}-fps"] ** 2 for c in "uvw"))  # relative to the Earth
+    q0 = -vel / fdm["position/radius-to-vehicle-ft"]
+    x = np.array([fdm["aero/alpha-rad"], fdm["fcs/throttle-cmd-norm[0]"], fdm["fcs/pitch-trim-cmd-norm"],
+                  fdm["attitude/phi-rad"], fdm["fcs/aileron-cmd-norm"], fdm["fcs/rudder-cmd-norm"]])
+
+    def residual(xv: np.ndarray) -> np.ndarray:
+        fdm["ic/alpha-rad"] = float(xv[0])
+        fdm["ic/phi-rad"] = float(xv[3])
+        fdm["ic/p-rad_sec"], fdm["ic/q-rad_sec"], fdm["ic/r-rad_sec"] = 0.0, q0, 0.0
+        for i in range(n_eng):
+            fdm[f"fcs/throttle-cmd-norm[{i}]"] = float(xv[1])
+        fdm["fcs/pitch-trim-cmd-norm"] = float(xv[2])
+        fdm["fcs/aileron-cmd-norm"] = float(xv[4])
+        fdm["fcs/rudder-cmd-norm"] = float(xv[5])
+        fdm.set_trim_status(True)
+        try:
+            for _ in range(2):
+                fdm.run_ic()
+        finally:
+            fdm.set_trim_status(False)
+        return np.array([fdm[p] for p in _TRIM_STATES])
+
+    where = f"M {mach:g}, {altitude_ft:.0f} ft"
+    r = residual(x)
+    for _ in range(max_iterations):
+        if np.all(np.abs(r) < _TRIM_TOL):
+            break
+        jac = np.empty((6, 6))
+        for j in range(6):
+            xp = x.copy()
+            xp[j] += _TRIM_STEP[j]
+            jac[:, j] = (residual(xp) - r) / _TRIM_STEP[j]
+        dx = np.linalg.lstsq(jac, r, rcond=1e-12)[0]
+        if np.all(np.abs(dx) < 1e-9 * _TRIM_STEP) and np.all(np.abs(r) < _TRIM_FLOOR):
+            # Converged as far as the controls reach: what is left no control moves (the generated
+            # aircraft has no rudder; Earth's rotation (roll, heading north) times q₀ gives a yaw
+            # acceleration (I_xx − I_yy)/I_zz·Ω q₀ ≈ 1.6e-8 rad/s² there), within JSBSim's own bounds.
+            break
+        x = x - dx
+        if not (0.0 <= x[1] <= 1.0 and abs(x[2]) <= 1.0 and abs(x[4]) <= 1.0 and abs(x[5]) <= 1.0):
+            raise ModelError(f"round-Earth trim at {where}: controls left their range "
+                             f"(throttle {x[1]:.4f}, pitch trim {x[2]:.4f}, aileron {x[4]:.4f}, rudder {x[5]:.4f})")
+        r = residual(x)
+    else:
+        raise ModelError(f"round-Earth trim at {where} did not converge in {max_iterations} iterations: "
+                         + ", ".join(f"{p.split('/')[1]} {v:.3g}" for p, v in zip(_TRIM_STATES, r, strict=True)))
+    fdm.run_ic()  # trim status off: the integrator's derivative history starts from the trimmed state
+    if fdm["velocities/q-rad_sec"] != q0:
+        raise ModelError(f"round-Earth trim at {where}: JSBSim's q is {fdm['velocities/q-rad_sec']}, not {q0}")
+    return r
 
 
 def gust_record(scenario, n: int, dt_s: float, seed: int, discrete_gust_h_ft: float | None) -> np.ndarray:
@@ -256,9 +442,9 @@ def _cosim(scenario, aircraft: str, duration_s: float, dt_s: float, seed: int, d
         raise InputError(f"--duration-s: {duration_s} must be > 0")
     if not (math.isfinite(dt_s) and dt_s > 0):
         raise InputError(f"--dt-s: {dt_s} must be > 0")
-    if elastic and aircraft != "generated":
-        raise ModelError(f"cosim: elastic increments for {aircraft} need its machgust model; the scenario's "
-                         "[structure] must build (run with --rigid for plain JSBSim)")
+    if elastic and scenario.structure is None:
+        raise ModelError(f"cosim: elastic increments for {aircraft} need the scenario's machgust model; "
+                         f"{scenario.source} has no [structure] (run with --rigid for plain JSBSim)")
     fl = scenario.flight
     n = int(round(duration_s / dt_s))
     block = _increment_block(scenario, dt_s) if elastic else None
@@ -267,8 +453,17 @@ def _cosim(scenario, aircraft: str, duration_s: float, dt_s: float, seed: int, d
         fdm = load_fdm(scenario, aircraft, tmp, dt_s)
         alpha, throttle, elev = trim(fdm, fl.mach, fl.altitude_m / FT)
         w = gust_record(scenario, n, dt_s, seed, discrete_gust_h_ft) if gust else np.zeros(n)
-        # JSBSim's uniform gust is the field at the c.g. (machgust's zones carry the penetration).
-        x_cg = fdm["inertia/cg-x-in"] * 0.0254 if aircraft == "Concorde" else _generated_x_cg(scenario)
+        # JSBSim's uniform gust is the field at the c.g. (machgust's zones carry the penetration). The
+        # field is frozen in the scenario's coordinates (x aft from its nose), so the c.g. is the
+        # structural model's, which JSBSim's c.g. stands for (the bundled Concorde's own c.g. is 33.3 m
+        # from its nose, the scenario's 42.6 m: its planform sits further aft on the same chord).
+        if scenario.structure is not None:
+            x_cg = _generated_x_cg(scenario)
+        else:
+            x_cg = fdm["inertia/cg-x-in"] * 0.0254
+        if aircraft == "Concorde":  # the increment lift acts at JSBSim's c.g., as the block's at its own
+            for c in "xyz":
+                fdm[f"external_reactions/machgust_lift/location-{c}-in"] = fdm[f"inertia/cg-{c}-in"]
         delay = max(x_cg, 0.0) / fl.velocity_mps / dt_s
         w_cg = np.interp(np.arange(n) - delay, np.arange(n), w, left=0.0)
         gust_down_fps = -w_cg / FT  # NED: positive down
@@ -351,12 +546,15 @@ def _elastic_loop(block: _Block, nodes, run, w, gust_down_fps, n: int, dt_s: flo
     """Run JSBSim with machgust's increments (see the module docstring for the decomposition).
 
     Each step, before JSBSim advances: the block takes the gust at x = 0 and JSBSim's rigid motion
-    relative to trim (θ, the air-relative ḣ = U(θ − α), q) and the rigid accelerations ḧ, q̇ that
-    its own lift and moment on the rigid modes give in the same step (implicit exchange,
-    :class:`_Exchange`), and returns the whole unsteady aerodynamic lift and pitching moment on the
-    rigid modes (rigid, elastic and gust parts with penetration). JSBSim already applies its own
-    quasi-steady rigid part qS[CLα Δα + (CLq q + CLα̇ α̇)c/2U] (and CM likewise) with Δα including
-    the gust at the c.g.; the external reactions get the difference, so nothing counts twice.
+    relative to trim (θ − θ₀, the air-relative ḣ = U(θ − α) likewise, q − q₀) and the rigid
+    accelerations ḧ, q̇ that its own lift and moment on the rigid modes give in the same step
+    (implicit exchange, :class:`_Exchange`), and returns the whole unsteady aerodynamic lift and
+    pitching moment on the rigid modes (rigid, elastic and gust parts with penetration). JSBSim
+    already applies its own quasi-steady rigid part, for the generated aircraft
+    qS[CLα Δα + (CLq Δq + CLα̇ α̇)c/2U] (and CM likewise) with Δα including the gust at the c.g.;
+    the external reactions get the block's total minus machgust's own
+    quasi-steady part (the same derivatives for the generated aircraft; for the Concorde JSBSim's tables
+    stand in for them, see the module docstring), so nothing counts twice.
 
     Returns (outputs (n, n_y), block inputs (n, 6), how the loop body ran). The loop body is the
     compiled extension (:mod:`machgust._cosim_native`) when it builds and ``exchange`` is
@@ -376,12 +574,17 @@ def _elastic_loop(block: _Block, nodes, run, w, gust_down_fps, n: int, dt_s: flo
     ext = _cosim_ext() if exchange == "auto" else None
     set_l, set_m, set_g = lift.set_double_value, moment.set_double_value, g_node.set_double_value
     gq, gth, ga, gad = (nodes[p].get_double_value for p in _SIGNALS)
+    # The trimmed pitch rate over the round Earth, q₀ = −V/R (see trim()): the attitude following the
+    # local horizon. The block's rigid pitch is relative to that equilibrium, so it takes q − q₀ (its
+    # θ − θ₀ is the derivative's integral then), and the quasi-steady part subtracted from its lift is
+    # evaluated on q − q₀ too: JSBSim's own CLq·q₀, CMq·q₀ are part of its trim, both zero at trim.
+    q0 = gq()
     if ext is not None:
         keep = x.native_buffers(model, np.ascontiguousarray(w, float), gdl, inp, out, n)
         state, step = ext.new(*keep[0]), ext.step
         t0 = time.perf_counter()
         for gd in gdl.tolist():
-            lf, mm = step(state, gq(), gth(), ga(), gad())
+            lf, mm = step(state, gq() - q0, gth(), ga(), gad())
             set_l(lf)
             set_m(mm)
             set_g(gd)
@@ -396,7 +599,7 @@ def _elastic_loop(block: _Block, nodes, run, w, gust_down_fps, n: int, dt_s: flo
     wl, gdl_l = np.asarray(w, float).tolist(), gdl.tolist()
     t0 = time.perf_counter()
     for i in range(n):
-        qv, alpha = gq(), ga()
+        qv, alpha = gq() - q0, ga()
         v = x.inputs(wl[i], qv, gth(), alpha, stepper.state)
         inp[i] = v
         y = stepper.step(v)
@@ -472,7 +675,8 @@ class _Exchange:
 
     def reactions(self, y, alpha: float, alphadot: float, qv: float, gust_down_fps: float) -> tuple[float, float]:
         """Return the external reactions (lift [lbf], moment [lbf ft]): the block's unsteady lift and
-        moment on the rigid modes (y[0], y[1]) minus JSBSim's own quasi-steady rigid part."""
+        moment on the rigid modes (y[0], y[1]) minus machgust's quasi-steady rigid part (Mach box; for
+        the generated aircraft that is JSBSim's own)."""
         cla, clq, clad, cma, cmq, cmad = self.coef
         dal = alpha - self.a0
         l_qs = self.qs * (cla * dal + (clq * qv + clad * alphadot) * self.c2u)
