@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from machgust._blas import _openblas_handles, single_blas_thread
 from machgust.errors import InputError
 from machgust.scenario import parse_scenario
 from machgust.sweep import (
@@ -28,13 +29,11 @@ from machgust.sweep import (
     to_toml,
 )
 from machgust.sweep_cli import (
-    _openblas_handles,
     bench_sweep,
     case_path,
     execute_sweep,
     run_case_single_thread,
     run_sweep,
-    single_blas_thread,
     start_local_cluster,
 )
 

@@ -103,7 +103,8 @@ def replay_cosim(path, *, rerun: bool = True) -> dict[str, Any]:
     ({"identical", "max_abs_error", "first_difference", "problem"} or None when not run) and
     ``jsbsim_version_logged``/``jsbsim_version_here``.
     """
-    from .cosim import _increment_block, cosim, replay_block, single_threaded_blas
+    from ._blas import single_blas_thread
+    from .cosim import _increment_block, cosim, replay_block
     from .mcaplog import read_run_log
     from .scenario import parse_scenario
 
@@ -125,7 +126,7 @@ def replay_cosim(path, *, rerun: bool = True) -> dict[str, Any]:
     try:
         sc = parse_scenario(md["scenario_text"], name=md["scenario_name"],
                             source=md.get("scenario_source") or f"{path}:scenario_text")
-        with single_threaded_blas():  # as cosim() builds it: OpenBLAS's threading changes the bits
+        with single_blas_thread():  # as cosim() builds it: OpenBLAS's threading changes the bits
             model = (_increment_block(sc, lg.dt_s).stepper.model if opts["elastic"]
                      else rigid_placeholder_model(lg.dt_s))
     except MachgustError as exc:

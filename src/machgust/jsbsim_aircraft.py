@@ -29,8 +29,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import InputError
+from .schema import FT
 
-FT = 0.3048
 IN = 0.0254
 LB = 0.45359237
 LBF = 4.4482216152605
