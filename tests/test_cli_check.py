@@ -233,3 +233,25 @@ def test_jsonable_conversions():
             to_json({"x": bad})
     with pytest.raises(TypeError, match="has no JSON form"):
         jsonable({"x": object()})
+
+
+def test_check_builds_the_structure(capsys, tmp_path):
+    st = run_json(capsys, SST)["structure"]
+    assert st["mass_kg"] == pytest.approx(300_000.0, rel=1e-9)
+    freqs = [m["freq_hz"] for m in st["modes"]]
+    assert [m["name"] for m in st["modes"]][:2] == ["plunge", "pitch"] and freqs[:2] == [0.0, 0.0]
+    assert freqs[2:] == pytest.approx([1.18, 1.81, 4.32, 5.73], abs=0.01)  # README's preset figures
+    path = tmp_path / "good.toml"
+    path.write_text(GOOD)
+    assert run_json(capsys, path)["structure"] is None
+
+
+def test_check_reports_a_structure_that_cannot_be_built(capsys, tmp_path):
+    # The Concorde's strake with two chordwise mass points per strip: a singular mass matrix, named.
+    text = (ROOT / "scenarios" / "concorde_m20.toml").read_text().replace("chordwise_mass_points = 4",
+                                                                         "chordwise_mass_points = 2")
+    path = tmp_path / "concorde2.toml"
+    path.write_text(text)
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "structure.beams[0]" in err[0] and "strake" in err[0], err

@@ -178,7 +178,20 @@ def run_check(args: argparse.Namespace) -> dict[str, Any]:
             "reduced_frequencies": aero.reduced_frequencies,
         },
         "sections": [name for name in ("structure", *sc.extra) if sc.section(name) is not None],
+        "structure": _structure_summary(sc),
     }
+
+
+def _structure_summary(sc: Scenario) -> dict[str, Any] | None:
+    """Return the structural model's mass, c.g., pitch inertia and modes (the model is built, so a
+    [structure] that cannot be built fails here), or None without [structure]."""
+    if sc.structure is None:
+        return None
+    from .structure import scenario_modal_model
+
+    m = scenario_modal_model(sc)
+    return {"mass_kg": m.mass_kg, "x_cg_m": m.x_cg_m, "iyy_cg_kgm2": m.iyy_cg_kgm2,
+            "modes": [{"name": n, "freq_hz": float(f)} for n, f in zip(m.names, m.freq_hz, strict=True)]}
 
 
 def human_check(result: dict[str, Any]) -> str:
@@ -214,6 +227,11 @@ def human_check(result: dict[str, Any]) -> str:
     )
     if result["sections"]:
         lines.append(f"also       {', '.join(result['sections'])}")
+    st = result.get("structure")
+    if st:
+        flex = ", ".join(f"{m['freq_hz']:.3f}" for m in st["modes"] if m["freq_hz"] > 0)
+        lines.append(f"structure  mass {st['mass_kg']:.6g} kg, c.g. x {st['x_cg_m']:.3f} m, "
+                     f"Iyy {st['iyy_cg_kgm2']:.4g} kg m2; flexible modes {flex} Hz")
     return "\n".join(lines)
 
 
