@@ -416,3 +416,57 @@ def test_fit_command_json_contract(capsys):
     for el in r["gaf_elements"]:
         if el["j"] < n_h:
             assert el["max_rel_error"] == pytest.approx(zone[(el["i"], el["j"])], rel=1e-9, abs=1e-15)
+
+
+def test_modal_batch_path_matches_extended_precision(sst):
+    # The turbulence batch path runs in eigenvector coordinates (cond(V) ≈ 2.5e5 here); its rounding is
+    # checked against an 80-bit run of the dense recursion. Measured, 20k steps from a gust's state:
+    # loads and accelerations 1.6e-7 … 4.4e-7 of each output's peak, modal coordinates up to 2.0e-6
+    # (the dense float64 recursion: ≤ 2.8e-8). Stated accuracy: 1e-6 and 5e-6.
+    from machgust.discrete import modal_form, simulate_modal
+
+    dm = sst[2].discrete
+    form = modal_form(dm)
+    assert form is not None and form.condition < 1e8
+    rng = np.random.default_rng(5)
+    n = 20_000
+    w = rng.standard_normal(n + 5000)
+    u = dm.zone_inputs(w[5000:], w[5000 - dm.history : 5000])
+    x0 = simulate_lti(dm.a, dm.b, dm.c, dm.d, dm.zone_inputs(w[:5000]), np.zeros(dm.n_states))[1]  # a gust's state
+    ld = np.longdouble
+    a, b, c, d = (m.astype(ld) for m in (dm.a, dm.b, dm.c, dm.d))
+    x = x0.astype(ld)
+    ref = np.empty((n, dm.c.shape[0]))
+    bu, du = u.astype(ld) @ b.T, u.astype(ld) @ d.T
+    for k in range(n):
+        ref[k] = c @ x + du[k]
+        x = a @ x + bu[k]
+    y, x_end = simulate_modal(dm, u, x0)
+    err = np.abs(y - ref).max(axis=0) / np.abs(ref).max(axis=0)
+    modal = np.array([nm.startswith("q_") for nm in dm.output_names])
+    assert err[~modal].max() < 1e-6 and err[modal].max() < 5e-6, dict(zip(dm.output_names, err, strict=True))
+    assert np.max(np.abs(x_end - x.astype(float))) < 5e-6 * np.abs(x.astype(float)).max()
+
+
+def test_modal_form_falls_back_on_a_defective_matrix_and_follows_the_model():
+    from machgust.discrete import modal_form, simulate_modal
+
+    def model(a):
+        return DiscreteModel(0.01, a, np.array([[1.0], [0.5]]), np.array([[1.0, 0.0]]), np.array([[0.1]]),
+                             np.array([0.0]), ("w_gust_mps",), ("m/s",), ("y",), ("-",), ("x1", "x2"))
+
+    jordan = model(np.array([[0.9, 1.0], [0.0, 0.9]]))  # defective: no eigenvector basis
+    assert modal_form(jordan) is None
+    u = np.random.default_rng(1).standard_normal((300, 1))
+    y, _ = simulate_modal(jordan, u, np.zeros(2))
+    assert np.array_equal(y, simulate_lti(jordan.a, jordan.b, jordan.c, jordan.d, u, np.zeros(2))[0])
+    rot = model(np.array([[0.9, 0.2], [-0.2, 0.9]]))  # one complex pair
+    form = modal_form(rot)
+    assert form is not None and form.lam_pair.size == 1 and form.lam_real.size == 0
+    y, x = simulate_modal(rot, u, np.array([0.3, -0.1]))
+    y_ref, x_ref = simulate_lti(rot.a, rot.b, rot.c, rot.d, u, np.array([0.3, -0.1]))
+    assert_allclose(y, y_ref, rtol=1e-12, atol=1e-12)
+    assert_allclose(x, x_ref, rtol=1e-12, atol=1e-12)
+    # a copy that shares meta but not A gets its own form
+    other = DiscreteModel(**{**{f: getattr(rot, f) for f in rot.__dataclass_fields__}, "a": rot.a * 0.5})
+    assert modal_form(other) is not form and modal_form(other).lam_pair[0] == pytest.approx(0.5 * (0.9 + 0.2j))

@@ -83,6 +83,8 @@ def _load() -> ctypes.CDLL | None:
         lib.mg_step.argtypes = [lng, lng, lng, lng, lng, dp, dp, dp, dp, lp, dp, ctypes.c_double, dp, dp, dp, dp,
                                 dp, dp]
         lib.mg_step.restype = None
+        lib.mg_modal_y.argtypes = [lng, lng, lng, lng, lng, *([dp] * 10)]
+        lib.mg_modal_y.restype = None
         _lib = lib
     except (OSError, subprocess.SubprocessError) as exc:
         log.warning("compiled batch recursion unavailable (%s); using numpy", exc)
@@ -112,6 +114,24 @@ def lti_outputs(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray, u: n
     lib.mg_lti_y(n, nx, nu, ny, at.ctypes.data_as(dp), bt.ctypes.data_as(dp), ct.ctypes.data_as(dp),
                  dtr.ctypes.data_as(dp), u.ctypes.data_as(dp), y.ctypes.data_as(dp), x.ctypes.data_as(dp),
                  work.ctypes.data_as(dp))
+    return y
+
+
+def modal_outputs(form, u: np.ndarray, state: np.ndarray) -> np.ndarray | None:
+    """Return y (n, n_y) of a :class:`machgust.discrete.ModalForm` driven by u (n, n_u), updating its
+    state [r, Re z, Im z] (float, contiguous) in place; None when the compiled loop is unavailable."""
+    lib = _load()
+    if lib is None:
+        return None
+    u = np.ascontiguousarray(u, dtype=float)
+    n, nu = u.shape
+    nr, npairs, ny = form.lam_real.size, form.lam_pair.size, form.d.shape[0]
+    y = np.empty((n, ny))
+    work = np.empty(state.size)
+    inputs = [np.ascontiguousarray(a, dtype=float) for a in (
+        form.lam_real, form.lam_pair.real, form.lam_pair.imag, form.b.T, form.c, form.d)]
+    dp = ctypes.POINTER(ctypes.c_double)
+    lib.mg_modal_y(n, nr, npairs, nu, ny, *(a.ctypes.data_as(dp) for a in (*inputs, u, y, state, work)))
     return y
 
 

@@ -115,12 +115,13 @@ def bench_gaf(scenario, model, n_k: int = 40, repeats: int = 1) -> dict[str, Any
 
 
 def bench_timedomain(scenario, dt_s: float = 0.005, hours: float = 1.0, repeats: int = 3) -> dict[str, Any]:
-    """Return time-domain speeds: batch simulation of ``hours`` at 1/dt (the SST model), the same
+    """Return time-domain speeds: batch simulation of ``hours`` at 1/dt (the SST model; the modal path
+    of turbulence runs, :func:`~machgust.discrete.simulate_modal`, and the dense recursion), the same
     discrete model through ``control.forced_response`` (the peer, on 100,000 steps, scaled), the
     turbulence generation for the same record, and the cost of one ``Stepper.step``."""
     import control
 
-    from .discrete import Stepper, simulate_lti
+    from .discrete import Stepper, modal_form, simulate_lti, simulate_modal
     from .simulate_cli import build_time_model
     from .turbulence import generate_turbulence, turbulence_filter
 
@@ -130,7 +131,9 @@ def bench_timedomain(scenario, dt_s: float = 0.005, hours: float = 1.0, repeats:
     rng = np.random.default_rng(0)
     w = rng.standard_normal(n)
     zones = dm.zone_inputs(w)
-    t_batch = median_seconds(lambda: simulate_lti(dm.a, dm.b, dm.c, dm.d, zones, np.zeros(dm.n_states)), repeats)
+    modal_form(dm)  # once per model, as in a run (an eigendecomposition, ~10 ms)
+    t_batch = median_seconds(lambda: simulate_modal(dm, zones, np.zeros(dm.n_states)), repeats)
+    t_dense = median_seconds(lambda: simulate_lti(dm.a, dm.b, dm.c, dm.d, zones, np.zeros(dm.n_states)), repeats)
     n_peer = 100_000
     sys = control.ss(dm.a, dm.b, dm.c, dm.d, dt_s)
     t_peer = median_seconds(lambda: control.forced_response(sys, U=zones[:n_peer].T), 1) * n / n_peer
@@ -154,7 +157,10 @@ def bench_timedomain(scenario, dt_s: float = 0.005, hours: float = 1.0, repeats:
                 fast.step([wi])
 
         t_cstep = median_seconds(csteps, 1) / n_step
+    form = modal_form(dm)
     return {"states": dm.n_states, "zones": dm.n_zones, "dt_s": dt_s, "steps": n, "batch_s": t_batch,
+            "batch_path": "modal" if form is not None else "dense", "batch_dense_s": t_dense,
+            "modal_condition": None if form is None else form.condition,
             "forced_response_s": t_peer, "speedup_vs_forced_response": t_peer / t_batch,
             "turbulence_s": t_turb, "step_us": 1e6 * t_step,
             "compiled_step_us": None if t_cstep is None else 1e6 * t_cstep}

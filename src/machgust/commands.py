@@ -188,7 +188,8 @@ def human_bench(r: dict[str, Any]) -> str:
     td = r.get("timedomain")
     if td:
         lines.append(f"time domain ({td['states']} states, {td['zones']} gust zones, dt {td['dt_s']} s, "
-                     f"{td['steps']:,} steps): batch {td['batch_s']:.3f} s, control.forced_response "
+                     f"{td['steps']:,} steps): batch {td['batch_s']:.3f} s ({td['batch_path']}; dense recursion "
+                     f"{td['batch_dense_s']:.3f} s), control.forced_response "
                      f"{td['forced_response_s']:.2f} s (× {td['speedup_vs_forced_response']:.1f}), turbulence "
                      f"{td['turbulence_s']:.3f} s, one step() {td['step_us']:.1f} µs"
                      + ("" if td.get("compiled_step_us") is None else f" (compiled {td['compiled_step_us']:.1f} µs)"))

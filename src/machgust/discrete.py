@@ -193,3 +193,84 @@ def simulate_lti(a, b, c, d, u, x0):
         xs[k] = x
         x = a @ x + bu[k]
     return xs @ c.T + du, x
+
+
+@dataclass(frozen=True)
+class ModalForm:
+    """A :class:`DiscreteModel` in its eigenvector coordinates (the same model with a diagonal A).
+
+    With A = V Λ V⁻¹, the real modes r (eigenvalues ``lam_real``) and one mode z of each
+    complex-conjugate pair (``lam_pair``, Im > 0) make the real state s = [r, Re z, Im z] (n_x,):
+    x = V_r r + 2 Re(V_p z). ``b`` (n_x, n_u) drives s (the rows of V⁻¹B, pairs split into real and
+    imaginary parts); ``c`` (n_y, n_x) reads it (C V_r, 2 Re(C V_p), −2 Im(C V_p)); ``d`` = D.
+    ``condition`` = cond(V).
+    """
+
+    lam_real: np.ndarray
+    lam_pair: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    d: np.ndarray
+    w_real: np.ndarray
+    w_pair: np.ndarray
+    v_real: np.ndarray
+    v_pair: np.ndarray
+    condition: float
+
+    def to_modal(self, x: np.ndarray) -> np.ndarray:
+        """Return s = [r, Re z, Im z] of the physical state x (n_x,)."""
+        z = self.w_pair @ x
+        return np.ascontiguousarray(np.concatenate([(self.w_real @ x).real, z.real, z.imag]))
+
+    def to_physical(self, s: np.ndarray) -> np.ndarray:
+        nr, npairs = self.lam_real.size, self.lam_pair.size
+        z = s[nr : nr + npairs] + 1j * s[nr + npairs :]
+        return (self.v_real @ s[:nr]).real + 2.0 * (self.v_pair @ z).real
+
+
+#: The modal batch path is used only when the eigenvector matrix is at most this ill-conditioned
+#: (its rounding then stays ~cond·ε of the outputs; else the dense recursion runs).
+MODAL_MAX_CONDITION = 1e8
+
+
+def modal_form(model: DiscreteModel) -> ModalForm | None:
+    """Return the model's :class:`ModalForm` (computed once per model), or None when A is too close to
+    defective (cond(V) > :data:`MODAL_MAX_CONDITION`) or the diagonal form does not reproduce A to 1e-10."""
+    key = model.digest()  # the cache lives in meta, which a copied model may share: key it by content
+    cached = model.meta.get("_modal_form")
+    if cached is not None and cached[0] == key:
+        return cached[1]
+    a = model.a
+    lam, v = np.linalg.eig(a)
+    form = None
+    cond = float(np.linalg.cond(v))
+    if np.isfinite(cond) and cond <= MODAL_MAX_CONDITION:
+        w = np.linalg.inv(v)
+        real = lam.imag == 0.0  # LAPACK gives the real eigenvalues of a real matrix exactly zero imaginary parts
+        upper = lam.imag > 0.0
+        rebuilt = np.abs(v @ (lam[:, None] * w) - a).max() <= 1e-10 * max(np.abs(a).max(), 1e-300)
+        if rebuilt and np.count_nonzero(upper) == np.count_nonzero(lam.imag < 0.0):
+            wb, cv = w @ model.b, model.c @ v
+            form = ModalForm(
+                lam_real=np.ascontiguousarray(lam[real].real), lam_pair=lam[upper],
+                b=np.vstack([wb[real].real, wb[upper].real, wb[upper].imag]),
+                c=np.hstack([cv[:, real].real, 2.0 * cv[:, upper].real, -2.0 * cv[:, upper].imag]),
+                d=model.d, w_real=w[real], w_pair=w[upper], v_real=v[:, real], v_pair=v[:, upper], condition=cond)
+    model.meta["_modal_form"] = (key, form)
+    return form
+
+
+def simulate_modal(model: DiscreteModel, u: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return (y (n, n_y), x[n]) like :func:`simulate_lti` on the model's matrices, computed in its modal
+    coordinates (:func:`modal_form`): about four times fewer operations per step, the path of long
+    turbulence records. Differs from the dense recursion by rounding only (~cond(V)·ε); falls back to
+    :func:`simulate_lti` when the modal form or the compiled loop is unavailable. Deterministic."""
+    from ._native import modal_outputs
+
+    form = modal_form(model)
+    if form is not None:
+        s = form.to_modal(np.asarray(x0, float))
+        y = modal_outputs(form, np.asarray(u, float), s)
+        if y is not None:
+            return y, form.to_physical(s)
+    return simulate_lti(model.a, model.b, model.c, model.d, u, x0)

@@ -48,7 +48,7 @@ package's ``Writer`` too.
 
 Replay (:func:`replay`) rebuilds the model from the logged scenario text and dt, compares its digest
 with the logged one, and repeats the original arithmetic on the logged inputs: a turbulence run is
-``simulate_lti(A, B, C, D, zone_inputs(w, w_history), x0)`` exactly as
+``simulate_modal(model, zone_inputs(w, w_history), x0)`` exactly as
 :func:`machgust.timeseries.simulate_turbulence` computes it; a gust run is ``Stepper(model).run(w)``
 per segment (from rest; the first segment after ``Stepper.reset(x0, w_history)`` if those are nonzero).
 """
@@ -69,7 +69,7 @@ from typing import Any
 
 import numpy as np
 
-from .discrete import DiscreteModel, Stepper, simulate_lti
+from .discrete import DiscreteModel, Stepper, simulate_modal
 from .errors import InputError, MachgustError
 from .mcap_fast import (
     MAGIC,
@@ -428,7 +428,7 @@ def rerun(log: RunLog, model: DiscreteModel) -> np.ndarray:
     if log.kind == "turbulence":
         zones = model.zone_inputs(w, log.array("w_history"))
         u = zones if other is None else np.concatenate([zones, other], axis=1)
-        return simulate_lti(model.a, model.b, model.c, model.d, u, log.array("x0"))[0]
+        return simulate_modal(model, u, log.array("x0"))[0]
     starts = [s for s in json.loads(log.metadata["segment_starts"]) if s < n] + [n]
     parts = []
     for k, (a, b) in enumerate(zip(starts[:-1], starts[1:], strict=True)):

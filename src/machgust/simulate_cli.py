@@ -271,7 +271,7 @@ def run_simulate(args: argparse.Namespace) -> dict[str, Any]:
     u_inf = sc.flight.velocity_mps
     t_sim = time.perf_counter()
     if choice == "synthesis":
-        from .discrete import simulate_lti
+        from .discrete import simulate_modal
         from .timeseries import Record
         from .turbulence import synthesize_turbulence
 
@@ -279,10 +279,10 @@ def run_simulate(args: argparse.Namespace) -> dict[str, Any]:
         lead = int(round(60.0 / dm.dt_s))
         w_all = synthesize_turbulence(turb.spectrum, turb.sigma_w_mps, turb.scale_m, u_inf, dm.dt_s, lead + n, rng)
         z_all = dm.zone_inputs(w_all)
-        _, x_lead = simulate_lti(dm.a, dm.b, dm.c, dm.d, z_all[:lead], np.zeros(dm.n_states))
+        _, x_lead = simulate_modal(dm, z_all[:lead], np.zeros(dm.n_states))
         hist = w_all[lead - dm.history : lead].copy()
         w = w_all[lead:]
-        y, _ = simulate_lti(dm.a, dm.b, dm.c, dm.d, dm.zone_inputs(w, hist), x_lead)
+        y, _ = simulate_modal(dm, dm.zone_inputs(w, hist), x_lead)
         rec = Record(np.arange(n) * dm.dt_s, w, y)
         x0_log = x_lead
         rms_p, band, beyond = _exact_spectrum(tm)

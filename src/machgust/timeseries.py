@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
-from .discrete import DiscreteModel, simulate_lti
+from .discrete import DiscreteModel, simulate_lti, simulate_modal
 from .errors import InputError
 from .turbulence import DiscreteFilter
 
@@ -95,7 +95,7 @@ def simulate_turbulence(model: DiscreteModel, filt: DiscreteFilter, js: JointSys
     w = w[:, 0]
     history = z0[n_f : n_f + n_h][::-1]  # oldest first
     zones = model.zone_inputs(w, history)
-    y, _ = simulate_lti(model.a, model.b, model.c, model.d, zones, z0[n_f + n_h :])
+    y, _ = simulate_modal(model, zones, z0[n_f + n_h :])
     return Record(np.arange(n_samples) * model.dt_s, w, y)
 
 
