@@ -147,13 +147,107 @@ def test_concorde_scenario_block_matches_its_linear_model(concorde):
         assert all(abs(e) < 0.05 for e in err.values()), (h, err)
 
 
-@pytest.mark.xfail(strict=True, reason="bundled Concorde: JSBSim's own quasi-steady tables (CLα 4.35, CMα −1.05, "
-                   "CMq + CMα̇ −25 /rad) stand in for the Mach box's (2.03, −0.134, −0.33); measured H = 350 ft: "
-                   "pivot bending +8.6 %, cg −6.6 %; H = 100 ft: within 5 % (shear −5.0 %)")
-def test_concorde_one_minus_cosine_peaks_match_the_linear_model(concorde):
+@pytest.fixture(scope="module")
+def concorde_linearised(concorde):
+    from machgust.cosim_linear import linearised_fdm
+
+    return linearised_fdm(concorde, "Concorde", 1.0 / 200.0)[0]
+
+
+def test_linearised_concorde_matches_plain_jsbsim(concorde, concorde_linearised):
+    # JSBSim's rigid Concorde linearised at the cosim trim (machgust.cosim_linear) against plain JSBSim on
+    # small inputs from the same trim: 1−cos gusts at the c.g. and 1−cos pulses of the external lift and
+    # moment. Measured max |error| / peak over 4 s at dt = 5 ms: q ≤ 2.4 %, θ ≤ 1.3 %, α ≤ 1.1 %,
+    # Nz ≤ 0.6 %; at dt = 1 ms the gust cases' q error falls to ≤ 0.5 % (first order in dt: the rest is
+    # JSBSim's rectangular-Euler rate integration with its pitch damping −7.9 /s, not the linearisation).
+    from machgust.cosim import cg_gust_down_fps, gust_record
+    from machgust.cosim_linear import linearised_fdm, rigid_validation
+    from machgust.structure import scenario_modal_model
+
+    lin = concorde_linearised
+    iyy = scenario_modal_model(concorde).iyy_cg_kgm2 / 1.3558179483314004
+    assert lin.b[2, 2] * iyy == pytest.approx(1.0, rel=1e-6) and lin.alphadot_residual < 1e-12
+    x_cg = scenario_modal_model(concorde).x_cg_m
+
+    def inputs(kind, dt, n):
+        u, t = np.zeros((n, 3)), np.arange(n) * dt
+        if kind in (350.0, 100.0):
+            u[:, 0] = cg_gust_down_fps(gust_record(concorde, n, dt, 0, kind), x_cg, concorde.flight.velocity_mps, dt)
+        else:
+            u[:, 1 if kind == "lift" else 2] = np.where(t < 1.0, 0.5 - 0.5 * np.cos(2 * np.pi * t), 0.0) * (
+                2e4 if kind == "lift" else 1e6)  # lbf; lbf ft
+        return u
+
+    def errors(kind, dt, lin_model):
+        r = rigid_validation(concorde, "Concorde", dt, inputs(kind, dt, int(round(4.0 / dt))), lin_model)
+        return {k: np.abs(a - b).max() / np.abs(a).max() for k, (a, b) in r.items()}
+
+    for kind in (350.0, 100.0, "lift", "moment"):
+        err = errors(kind, 1.0 / 200.0, lin)
+        assert all(e < 0.03 for e in err.values()), (kind, err)
+        if kind in (350.0, 100.0):
+            fine = errors(kind, 1.0 / 1000.0, linearised_fdm(concorde, "Concorde", 1.0 / 1000.0)[0])
+            assert fine["q-rad_sec"] < 0.35 * err["q-rad_sec"] and all(e < 0.01 for e in fine.values()), (kind, fine)
+
+
+def _reference_peak_errors(scenario, aircraft, h_ft, lin, dt=1.0 / 200.0):
+    from machgust.cosim_linear import linear_reference
+
+    r = cosim(scenario, aircraft, duration_s=4.0, dt_s=dt, discrete_gust_h_ft=h_ft, elastic=True)
+    ref = linear_reference(scenario, aircraft, 4.0, dt, discrete_gust_h_ft=h_ft, lin=lin)
+    assert np.array_equal(ref.w_mps, r.w_mps)
+    return {name: np.abs(r.y[:, r.names.index(name)]).max() / np.abs(ref.y[:, ref.names.index(name)]).max() - 1.0
+            for name in _PEAKS}
+
+
+def test_concorde_one_minus_cosine_peaks_match_the_linear_reference(concorde, concorde_linearised):
+    # Issue 8 bar (5 %) against the linear prediction for the same airplane: JSBSim's Concorde linearised
+    # at trim + the machgust block, coupled as cosim couples them (machgust.cosim_linear). Measured: all
+    # peaks within 0.18 % at H = 350 and 100 ft. (machgust's standalone linear model has the Mach box's
+    # rigid aerodynamics, another airplane: against it H = 350 ft gave pivot bending +8.6 %, cg −6.6 %.)
     for h in (350.0, 100.0):
-        err = _peak_errors(concorde, "Concorde", h)
+        err = _reference_peak_errors(concorde, "Concorde", h, concorde_linearised)
         assert all(abs(e) < 0.05 for e in err.values()), (h, err)
+
+
+def test_concorde_turbulence_rms_matches_the_linear_reference(concorde, concorde_linearised):
+    # Issue 8 bar: within the statistical interval or 10 %, whichever is wider. Both runs see the same
+    # gust record, so the sampling error is common and the 10 % applies. Measured (120 s): seed 3
+    # cg −0.01 %, pivot bending +0.04 %; seed 4 cg −0.10 %, pivot bending −0.02 %.
+    from machgust.cosim_linear import linear_reference
+
+    dt = 1.0 / 200.0
+    for seed in (3, 4):
+        r = cosim(concorde, "Concorde", duration_s=120.0, dt_s=dt, seed=seed, elastic=True)
+        ref = linear_reference(concorde, "Concorde", 120.0, dt, seed=seed, lin=concorde_linearised)
+        for name in ("cg_accel_g", "pivot_bending_Nm"):
+            got = r.y[2000:, r.names.index(name)].std()
+            want = ref.y[2000:, ref.names.index(name)].std()
+            assert abs(got / want - 1.0) < 0.10, (seed, name, got / want - 1.0)
+
+
+def test_linear_reference_of_the_generated_aircraft_is_the_linear_model(concorde):
+    # Consistency of the reference itself: with the generated aircraft (rigid aero = the Mach box) the
+    # linearised JSBSim + block must be machgust's standalone linear model. Measured on the Concorde
+    # scenario: peaks within 0.17 % (H = 350, 100 ft), turbulence rms within 0.16 % (seeds 3, 4, 120 s).
+    from machgust.cosim_linear import linear_reference, linearised_fdm
+
+    dt = 1.0 / 200.0
+    lin = linearised_fdm(concorde, "generated", dt)[0]
+    for h in (350.0, 100.0):
+        ref = linear_reference(concorde, "generated", 4.0, dt, discrete_gust_h_ft=h, lin=lin)
+        dm, ys = _linear_peaks(concorde, ref.w_mps, dt)
+        for name in _PEAKS:
+            got = np.abs(ref.y[:, ref.names.index(name)]).max()
+            want = np.abs(ys[:, dm.output_names.index(name)]).max()
+            assert abs(got / want - 1.0) < 0.05, (h, name, got / want - 1.0)
+    for seed in (3, 4):
+        ref = linear_reference(concorde, "generated", 120.0, dt, seed=seed, lin=lin)
+        dm, ys = _linear_peaks(concorde, ref.w_mps, dt)
+        for name in ("cg_accel_g", "pivot_bending_Nm"):
+            got = ref.y[2000:, ref.names.index(name)].std()
+            want = ys[2000:, dm.output_names.index(name)].std()
+            assert abs(got / want - 1.0) < 0.10, (seed, name, got / want - 1.0)
 
 
 def test_small_one_minus_cosine_gust_matches_the_linear_simulation(sst):
@@ -274,3 +368,9 @@ def test_replay_command_dispatches_a_cosim_log(tmp_path, capsys):
     assert main(["replay", str(log), "--json"]) == 0
     r = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert r["kind"] == "cosim" and r["identical"] and r["max_abs_error"] == 0.0
+
+
+def test_a_dt_the_block_cannot_take_is_refused(sst):
+    # JSBSim would run at 0.2 s, but the block's fastest oscillatory pole needs dt ≤ ~0.043 s.
+    with pytest.raises(ModelError, match=r"--dt-s: 0\.2 s is too coarse"):
+        cosim(sst, "generated", 2.0, dt_s=0.2)

@@ -31,7 +31,10 @@ The two aircraft differ only in what JSBSim's quasi-steady part is:
   JSBSim's c.g., ΔM is about it); its fuel is set so that its mass is the structural 140 t (full
   tanks: 185 t) and its empty I_yy shifted in the copy so that its total I_yy is the structural
   1.89e7 kg m² (as loaded: 3.12e7), so the same ΔL, ΔM give JSBSim the rigid accelerations the block
-  assumes.
+  assumes. Its linear reference is therefore not machgust's standalone linear model (Mach-box rigid
+  aerodynamics: 1−cos H = 350 ft pivot bending +8.6 %, c.g. −6.6 % against it) but JSBSim's Concorde
+  linearised at this trim with the same block in the same loop (:mod:`machgust.cosim_linear`): peaks
+  within 0.2 %, turbulence rms within 0.1 %.
 
 With ``elastic=False`` the external reactions stay exactly zero and the run equals plain JSBSim bit
 for bit (same dt, same gust).
@@ -152,23 +155,9 @@ def _cosim(scenario, aircraft: str, duration_s: float, dt_s: float, seed: int, d
     block = _increment_block(scenario, dt_s) if elastic else None
     tmp = Path(tempfile.mkdtemp(prefix="machgust_cosim_"))
     try:
-        fdm = load_fdm(scenario, aircraft, tmp, dt_s)
-        alpha, throttle, elev = trim(fdm, fl.mach, fl.altitude_m / FT)
+        fdm, (alpha, throttle, elev), x_cg = prepare_fdm(scenario, aircraft, tmp, dt_s)
         w = gust_record(scenario, n, dt_s, seed, discrete_gust_h_ft) if gust else np.zeros(n)
-        # JSBSim's uniform gust is the field at the c.g. (machgust's zones carry the penetration). The
-        # field is frozen in the scenario's coordinates (x aft from its nose), so the c.g. is the
-        # structural model's, which JSBSim's c.g. stands for (the bundled Concorde's own c.g. is 33.3 m
-        # from its nose, the scenario's 42.6 m: its planform sits further aft on the same chord).
-        if scenario.structure is not None:
-            x_cg = _generated_x_cg(scenario)
-        else:
-            x_cg = fdm["inertia/cg-x-in"] * 0.0254
-        if aircraft == "Concorde":  # the increment lift acts at JSBSim's c.g., as the block's at its own
-            for c in "xyz":
-                fdm[f"external_reactions/machgust_lift/location-{c}-in"] = fdm[f"inertia/cg-{c}-in"]
-        delay = max(x_cg, 0.0) / fl.velocity_mps / dt_s
-        w_cg = np.interp(np.arange(n) - delay, np.arange(n), w, left=0.0)
-        gust_down_fps = -w_cg / FT  # NED: positive down
+        gust_down_fps = cg_gust_down_fps(w, x_cg, fl.velocity_mps, dt_s)
         pm = fdm.get_property_manager()
         nodes = {p: pm.get_node(p, False) for p in (
             "atmosphere/gust-down-fps", "external_reactions/machgust_lift/magnitude",
@@ -199,6 +188,38 @@ def _cosim(scenario, aircraft: str, duration_s: float, dt_s: float, seed: int, d
                            tuple(names), tuple(units), y)
     return CosimResult(aircraft, alpha, throttle, elev, n, dt_s, wall, dh, dm, np.arange(n) * dt_s, w,
                        tuple(names), tuple(units), y, u, block.stepper.model, how)
+
+
+def prepare_fdm(scenario, aircraft: str, tmp: Path, dt_s: float) -> tuple[object, tuple[float, float, float], float]:
+    """Return (JSBSim loaded from ``tmp`` and trimmed at the scenario's flight condition, (α [deg],
+    throttle, elevator [deg]), the c.g. x [m] in the scenario's coordinates that the gust delay uses).
+
+    The bundled Concorde's increment lift is moved to JSBSim's c.g. (the block's lift acts at its own).
+    """
+    fl = scenario.flight
+    fdm = load_fdm(scenario, aircraft, tmp, dt_s)
+    trimmed = trim(fdm, fl.mach, fl.altitude_m / FT)
+    # JSBSim's uniform gust is the field at the c.g. (machgust's zones carry the penetration). The
+    # field is frozen in the scenario's coordinates (x aft from its nose), so the c.g. is the
+    # structural model's, which JSBSim's c.g. stands for (the bundled Concorde's own c.g. is 33.3 m
+    # from its nose, the scenario's 42.6 m: its planform sits further aft on the same chord).
+    if scenario.structure is not None:
+        x_cg = _generated_x_cg(scenario)
+    else:
+        x_cg = fdm["inertia/cg-x-in"] * 0.0254
+    if aircraft == "Concorde":  # the increment lift acts at JSBSim's c.g., as the block's at its own
+        for c in "xyz":
+            fdm[f"external_reactions/machgust_lift/location-{c}-in"] = fdm[f"inertia/cg-{c}-in"]
+    return fdm, trimmed, x_cg
+
+
+def cg_gust_down_fps(w: np.ndarray, x_cg_m: float, velocity_mps: float, dt_s: float) -> np.ndarray:
+    """Return JSBSim's ``atmosphere/gust-down-fps`` record (NED, positive down) for the gust ``w`` at
+    x = 0 (positive up): the frozen field at the c.g., w(t − x_cg/U), linearly interpolated."""
+    n = len(w)
+    delay = max(x_cg_m, 0.0) / velocity_mps / dt_s
+    w_cg = np.interp(np.arange(n) - delay, np.arange(n), w, left=0.0)
+    return -w_cg / FT
 
 
 @dataclass
