@@ -192,12 +192,13 @@ def bench_rfa(scenario, repeats: int = 3) -> dict[str, Any]:
     return out
 
 
-def bench_cosim(scenario, dt_s: float = 1.0 / 200.0, duration_s: float = 20.0) -> dict[str, Any]:
+def bench_cosim(scenario, dt_s: float = 1.0 / 200.0, duration_s: float = 20.0,
+                aircraft: str = "generated") -> dict[str, Any]:
     """Return coupled JSBSim + machgust steps/s against JSBSim alone (the peer), same aircraft and dt."""
     from .cosim import cosim, plain_jsbsim_steps_per_s
 
-    r = cosim(scenario, "generated", duration_s=duration_s, dt_s=dt_s, seed=1, elastic=True)
+    r = cosim(scenario, aircraft, duration_s=duration_s, dt_s=dt_s, seed=1, elastic=True)
     coupled = r.steps / r.wall_s
-    alone = plain_jsbsim_steps_per_s(scenario, "generated", dt_s)
-    return {"dt_s": dt_s, "coupled_steps_per_s": coupled, "jsbsim_alone_steps_per_s": alone,
+    alone = plain_jsbsim_steps_per_s(scenario, aircraft, dt_s)
+    return {"aircraft": aircraft, "dt_s": dt_s, "coupled_steps_per_s": coupled, "jsbsim_alone_steps_per_s": alone,
             "ratio": coupled / alone, "goal_ratio": 0.5}
