@@ -267,9 +267,13 @@ def test_sst_fmu_equals_simulate_gust_csv(tmp_path, monkeypatch):
     slave.free()
     got = got_all[:, [tm.discrete.output_names.index(nm) for nm in names]]
     err = np.abs(got - expected) / np.abs(expected).max(axis=0)
-    assert err.max() < 1e-9, dict(zip(names, err.max(axis=0), strict=True))
     if _native.backend() == "c":
+        assert err.max() < 1e-9, dict(zip(names, err.max(axis=0), strict=True))
         assert np.array_equal(got, expected)
+    else:
+        # numpy's summation order (MACHGUST_NO_NATIVE=1): this model's rounding sensitivity (see the
+        # seed test above) leaves ~1e-7 of peak between two float64 orders; measured 6.7e-8.
+        assert err.max() < 1e-6, dict(zip(names, err.max(axis=0), strict=True))
 
 
 @pytest.mark.slow
