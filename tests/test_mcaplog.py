@@ -409,3 +409,21 @@ def test_reads_a_log_written_by_the_mcap_writer(tmp_path):
     theirs = read_run_log(tmp_path / "theirs.mcap")
     assert not theirs.recovered and theirs.samples == 1000
     assert np.array_equal(theirs.t, rec.t) and np.array_equal(theirs.outputs["accel_g"], rec.y[:, 3])
+
+
+def test_durable_log_is_fsynced_and_reads_back(tmp_path, monkeypatch):
+    import os as os_module
+
+    m = small_model()
+    rec = gust_record(m)
+    calls = []
+    real_fsync = os_module.fsync
+    monkeypatch.setattr(os_module, "fsync", lambda fd: (calls.append(fd), real_fsync(fd))[1])
+    write(tmp_path / "plain.mcap", m, rec, "gust-csv")
+    assert calls == []  # not asked: no fsync (a killed run still leaves every written chunk)
+    write(tmp_path / "durable.mcap", m, rec, "gust-csv", durable=True)
+    assert len(calls) == 1
+    for name in ("plain.mcap", "durable.mcap"):
+        lg = read_run_log(tmp_path / name)
+        assert lg.samples == rec.w.size and not lg.recovered
+        assert np.array_equal(np.column_stack([lg.outputs[n] for n in m.output_names]), rec.y)

@@ -146,7 +146,8 @@ def run_bench(args: argparse.Namespace) -> dict[str, Any]:
 
 def _bench_sweep(scenario, repeats: int) -> dict[str, Any]:
     """Return :func:`machgust.sweep_cli.bench_sweep` on 12 psd cases of ``scenario`` (4 Mach numbers ×
-    3 altitudes around its flight condition, 40 chordwise boxes) on 2 workers."""
+    3 altitudes around its flight condition, its own aero settings: the cases a campaign of it runs)
+    on 2 workers."""
     import tempfile
 
     from .schema import FT
@@ -159,7 +160,7 @@ def _bench_sweep(scenario, repeats: int) -> dict[str, Any]:
     with tempfile.TemporaryDirectory(prefix="machgust-bench-sweep-") as folder:
         path = Path(folder) / "bench_sweep.toml"
         path.write_text(f'base = "{Path(scenario.source).resolve().as_posix()}"\nrun = "psd"\nseed = 0\n[grid]\n'
-                        f'"aero.chordwise_boxes" = [40]\n"flight.mach" = {machs}\n"flight.altitude_ft" = {alts}\n')
+                        f'"flight.mach" = {machs}\n"flight.altitude_ft" = {alts}\n')
         out = bench_sweep(load_sweep(path), Path(folder) / "out", workers=2, repeats=repeats)
     out.pop("rounds", None)
     return out

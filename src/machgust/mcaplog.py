@@ -40,7 +40,10 @@ record whose t rises, as every run's does). A chunk and its message indexes are 
 operating system in one call (``os.writev``) before the next chunk, so a writer killed with SIGKILL
 leaves a file whose complete chunks read back; :func:`read_run_log` says how many samples it
 recovered. Each chunk carries the CRC-32 of its records (the Data End's data-section CRC is 0, "not
-available", as the ``mcap`` package writes by default); the file is fsync'ed when complete.
+available", as the ``mcap`` package writes by default). The file is not fsync'ed unless asked
+(``durable=True``): a killed writer loses nothing the operating system already has, and an OS
+crash at worst the last seconds of a run that its scenario text and seed reproduce; the fsync cost
+about a quarter of the logging time of a 600-s run.
 
 Reading (:func:`read_run_log`) walks the records itself (:func:`machgust.mcap_fast.scan`), checks
 each chunk's CRC and takes only the float64 blocks; it reads older logs written with the ``mcap``
@@ -179,7 +182,7 @@ def write_run_log(path: str | os.PathLike[str], *, scenario_text: str, scenario_
                   kind: str, extra_metadata: Mapping[str, Any] | None = None, scenario_source: str = "",
                   x0: np.ndarray | None = None, w_history: np.ndarray | None = None,
                   segment_starts: Sequence[int] = (0,), json_every: int = 1, block_rows: int = 4000,
-                  compression: str = "none") -> Path:
+                  compression: str = "none", durable: bool = False) -> Path:
     """Write a run log (see the module docstring) to the new file ``path`` and return the path.
 
     Parameters
@@ -192,6 +195,7 @@ def write_run_log(path: str | os.PathLike[str], *, scenario_text: str, scenario_
     json_every : decimation of the JSON channels (the float64 blocks keep every sample).
     block_rows : samples per chunk (the unit of crash recovery).
     compression : ``"none"`` (the default: fastest) or ``"lz4"`` (LZ4 frames, about half the size).
+    durable : fsync the file when complete (survives an operating-system crash, not only a killed run).
 
     Raises
     ------
@@ -293,7 +297,8 @@ def write_run_log(path: str | os.PathLike[str], *, scenario_text: str, scenario_
                               for ch, off in zip(chans, layout.offsets, strict=True)]
                 w.write_chunk(records, index)
         w.finish()
-        os.fsync(fd)
+        if durable:
+            os.fsync(fd)
     return target
 
 
