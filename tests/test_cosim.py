@@ -33,21 +33,27 @@ def test_generated_sst_trims(sst):
     assert fdm["velocities/mach"] == pytest.approx(2.7, abs=1e-6)
 
 
-def test_rigid_cosim_equals_plain_jsbsim(sst):
+def _assert_rigid_cosim_is_plain_jsbsim(scenario, aircraft: str) -> None:
+    """`cosim --rigid` (increments off) against plain JSBSim through the same gust at the c.g.: same bits."""
+    from machgust.structure import scenario_modal_model
+
     dt, n = 1.0 / 120.0, 600
-    r = cosim(sst, "generated", n * dt, dt, discrete_gust_h_ft=300.0, elastic=False)
-    fdm = load_fdm(sst, "generated", Path(tempfile.mkdtemp()), dt)
-    trim(fdm, 2.7, 61000.0)
+    r = cosim(scenario, aircraft, n * dt, dt, discrete_gust_h_ft=300.0, elastic=False)
+    fdm = load_fdm(scenario, aircraft, Path(tempfile.mkdtemp()), dt)
+    trim(fdm, scenario.flight.mach, scenario.flight.altitude_m / FT)
     nz0 = fdm["accelerations/Nz"]
-    x_cg = 53.427262384289264
-    delay = x_cg / sst.flight.velocity_mps / dt
+    delay = scenario_modal_model(scenario).x_cg_m / scenario.flight.velocity_mps / dt
     w_cg = np.interp(np.arange(n) - delay, np.arange(n), r.w_mps, left=0.0)
     y = np.empty(n)
     for i in range(n):
         fdm["atmosphere/gust-down-fps"] = float(-w_cg[i] / FT)
         fdm.run()
         y[i] = fdm["accelerations/Nz"] - nz0
-    assert np.array_equal(y, r.y[:, 0])
+    assert np.abs(y).max() > 0.01 and np.array_equal(y, r.y[:, 0])
+
+
+def test_rigid_cosim_equals_plain_jsbsim(sst):
+    _assert_rigid_cosim_is_plain_jsbsim(sst, "generated")
 
 
 def test_bad_aircraft_and_failed_trim(sst, concorde):
@@ -73,21 +79,7 @@ def test_concorde_takes_the_structural_mass_and_pitch_inertia(concorde):
 
 
 def test_rigid_concorde_cosim_equals_plain_jsbsim(concorde):
-    from machgust.structure import scenario_modal_model
-
-    dt, n = 1.0 / 120.0, 600
-    r = cosim(concorde, "Concorde", n * dt, dt, discrete_gust_h_ft=300.0, elastic=False)
-    fdm = load_fdm(concorde, "Concorde", Path(tempfile.mkdtemp()), dt)
-    trim(fdm, 2.0, 55000.0)
-    nz0 = fdm["accelerations/Nz"]
-    delay = scenario_modal_model(concorde).x_cg_m / concorde.flight.velocity_mps / dt
-    w_cg = np.interp(np.arange(n) - delay, np.arange(n), r.w_mps, left=0.0)
-    y = np.empty(n)
-    for i in range(n):
-        fdm["atmosphere/gust-down-fps"] = float(-w_cg[i] / FT)
-        fdm.run()
-        y[i] = fdm["accelerations/Nz"] - nz0
-    assert np.abs(y).max() > 0.01 and np.array_equal(y, r.y[:, 0])
+    _assert_rigid_cosim_is_plain_jsbsim(concorde, "Concorde")
 
 
 def test_no_gust_holds_60_s(sst):
