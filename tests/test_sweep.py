@@ -132,7 +132,7 @@ def _worker_settings(dask_worker) -> dict:
     return {"profile": dask.config.get("distributed.worker.profile.enabled"),
             "profile_callback": "profile" in dask_worker.periodic_callbacks,
             "trim": os.environ.get("MALLOC_TRIM_THRESHOLD_"), "openblas": os.environ.get("OPENBLAS_NUM_THREADS"),
-            "arenas": os.environ.get("MALLOC_ARENA_MAX"), "warm": _has_warm_modules()}
+            "warm": _has_warm_modules()}
 
 
 def _repeated_case_faults(spec, case) -> int:
@@ -165,7 +165,7 @@ def test_local_cluster_workers_are_warm_unprofiled_and_keep_freed_memory(tmp_pat
         assert len(settings) == 2
         for s in settings:
             assert s == {"profile": False, "profile_callback": False, "trim": inherited_trim, "openblas": "1",
-                         "arenas": os.environ.get("MALLOC_ARENA_MAX", "1"), "warm": True}
+                         "warm": True}
         if inherited_trim is None and sys.platform.startswith("linux"):
             faults = client.submit(_repeated_case_faults, replace(spec, cases=()), spec.cases[0], pure=False).result()
             assert faults < 1000, faults  # ~15,000 with the trim threshold set

@@ -171,10 +171,6 @@ LOCAL_CLUSTER_CONFIG = {
     # time per 40-box SST case, against none in a plain process. Unset (an explicit environment value of
     # the caller still wins).
     "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
-    # Cases run on the worker's executor thread, whose glibc arena starts empty (~14,000 page faults in
-    # the first case measured in a fresh thread, none in the main thread); one arena for the process
-    # removes that.
-    "distributed.nanny.pre-spawn-environ.MALLOC_ARENA_MAX": 1,
 }
 
 
