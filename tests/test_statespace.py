@@ -470,3 +470,86 @@ def test_modal_form_falls_back_on_a_defective_matrix_and_follows_the_model():
     # a copy that shares meta but not A gets its own form
     other = DiscreteModel(**{**{f: getattr(rot, f) for f in rot.__dataclass_fields__}, "a": rot.a * 0.5})
     assert modal_form(other) is not form and modal_form(other).lam_pair[0] == pytest.approx(0.5 * (0.9 + 0.2j))
+
+
+def test_receiving_zones_are_a_partition_and_add_up_to_the_full_gust_column():
+    sc = load_scenario(SEED)
+    from machgust.aero import aero_from_scenario
+    from machgust.commands import modal_model_of
+
+    model = modal_model_of(sc)
+    setup = aero_from_scenario(sc)
+    k = np.array([0.0, 0.1, 0.4])
+    grid = setup.grid
+    length = max(p.x_max for p in grid.panels) - grid.x0
+    zones = GustZones.uniform(grid.x0, grid.x0 + length, 5)
+    x = np.linspace(grid.x0 - 1.0, grid.x0 + length + 1.0, 301)
+    chi, dchi = zones.weights(x)
+    assert_allclose(chi.sum(axis=0), 1.0, atol=1e-14)
+    assert_allclose(dchi.sum(axis=0), 0.0, atol=1e-12)
+    many = aero_table(setup, model, k, zones, 1.0, split="receiving")
+    one = aero_table(setup, model, k, GustZones(np.array([-np.inf, np.inf]), np.array([0.0])), 1.0)
+    n_h = model.n_modes
+    b = sc.reference.b_ref_m
+    summed = np.einsum("khz,kz->kh", many.q[:, :, n_h:], np.exp(-1j * k[:, None] * many.zones.x_ref_m[None, :] / b))
+    assert_allclose(summed, one.q[:, :, n_h], rtol=1e-10, atol=1e-10 * np.abs(one.q).max())
+    assert_allclose(many.q[:, :, :n_h], one.q[:, :, :n_h], rtol=1e-12, atol=1e-12 * np.abs(one.q).max())
+
+
+def test_roger_minimax_recovers_a_known_row():
+    from machgust import rfa
+
+    k = np.linspace(0.0, 1.2, 40)
+    lags = np.array([0.2, 0.7, 2.0, 5.0])
+    rng = np.random.default_rng(3)
+    a = rng.standard_normal((7, 1, 3))
+    a[1:3, :, 2] = 0.0  # a gust-like column: no A1, A2
+    p = 1j * k
+    basis = np.column_stack([np.ones_like(k), p, p * p, p[:, None] / (p[:, None] + lags)])
+    q = np.einsum("kt,tij->kij", basis, a)
+    fit = rfa.fit_roger_minimax(q, k, n_lags=4, no_a2=np.array([False, False, True]),
+                                no_a1=np.array([False, False, True]))
+    assert fit.errors.max_rel_error < 1e-3
+    assert_allclose(rfa.evaluate(fit, k), q, atol=1e-3 * np.abs(q).max())
+
+
+def test_four_lag_minimax_fit_meets_every_element_and_the_frf_bars(sst):
+    # Issue 5 bars with Roger ≤ 4 lags: every element of the generalized-force rows (modes and gust
+    # zones, receiving split) within 1 % of its own max (measured 0.84 %), the aircraft's GAF matrix
+    # [Q_ij | Q_ig] likewise, a stable model, and every psd output's FRF within 2 % / 2°
+    # (measured 0.91 % / 1.74°).
+    from machgust import rfa
+    from machgust.statespace import gaf_element_errors
+
+    sc, a, _ = sst
+    tm = build_time_model(sc, method="roger-minimax", n_lags=4, zone_split="receiving")
+    ss = tm.continuous
+    assert ss.is_stable() and np.asarray(ss.fit.lags).shape == (ss.table.n_modes, 4)
+    assert ss.fit.errors.max_rel_error < 0.01
+    n_h = ss.table.n_modes
+    q = ss.table.q[:, :n_h]
+    q_fit = rfa.evaluate(ss.fit, ss.table.k) * np.abs(q).max(axis=(0, 2))[None, :, None]
+    assert gaf_element_errors(q, q_fit, ss.table.k, ss.table.zones.x_ref_m, sc.reference.b_ref_m, n_h).max() < 0.01
+    f_top = 0.995 * 2.0 * max(r.freq_hz for r in a.roots if not r.name.startswith("short"))
+    f_top = min(f_top, 0.995 * 2.0 * float(ss.table.k[-1]) * sc.flight.velocity_mps
+                / (2.0 * 2 * math.pi * sc.reference.b_ref_m))
+    om = 2 * math.pi * np.linspace(0.05, f_top, 200)
+    ref = output_frf(a.system, a.outputs, om, modal_frf(a.system, om))
+    got = ss.frequency_response(om)
+    for i, name in enumerate(a.outputs.names):
+        g, r = got[:, ss.output_names.index(name)], ref[:, i]
+        assert np.max(np.abs(np.abs(g) - np.abs(r))) < 0.02 * np.abs(r).max(), name
+        sig = np.abs(r) > 0.05 * np.abs(r).max()
+        assert np.max(np.abs(np.degrees(np.angle(g[sig] / r[sig])))) < 2.0, name
+    poles = ss.poles()
+    poles = poles[poles.imag > 1e-6]
+    for r in a.roots:  # frequency within 1 %, damping ratio within 0.01 of the p-k roots
+        near = poles[np.argmin(np.abs(np.abs(poles) / (2 * math.pi) - r.freq_hz))]
+        assert abs(abs(near) / (2 * math.pi) / r.freq_hz - 1) < 0.01, r.name
+        assert abs(-near.real / abs(near) - r.damping_ratio) < 0.01, r.name
+    turb = a.turbulence  # rms by frequency integration within 1 % of `machgust psd`
+    h = ss.frequency_response(a.stats.omega)
+    phi = turbulence_psd(turb.spectrum, a.stats.omega, turb.sigma_w_mps, turb.scale_m, sc.flight.velocity_mps)
+    for i, name in enumerate(a.outputs.names):
+        rms = math.sqrt(np.trapezoid(np.abs(h[:, ss.output_names.index(name)]) ** 2 * phi, a.stats.omega))
+        assert rms == pytest.approx(a.stats.rms[i], rel=0.01), name

@@ -660,13 +660,122 @@ def minimum_state_for_target(
     )
 
 
-def evaluate(fit: RogerFit | MinimumStateFit, k) -> np.ndarray:
+def evaluate(fit: RogerFit | MinimumStateFit | RowwiseRogerFit, k) -> np.ndarray:
     """Return the fitted Q at reduced frequencies k (float (n_k,)): complex (n_k, n_rows, n_cols)."""
     k = np.atleast_1d(np.asarray(k, dtype=float))
     if isinstance(fit, RogerFit):
         return _roger_eval(fit.a, fit.lags, k)
+    if isinstance(fit, RowwiseRogerFit):
+        return np.concatenate([_roger_eval(f.a, f.lags, k) for f in fit.fits], axis=1)
     if isinstance(fit, MinimumStateFit):
         poly = np.column_stack([np.ones_like(k), _poly_basis(k)])
         lag = np.einsum("kl,il,lc->kic", _lag_basis(k, fit.lags), fit.d, fit.e)
         return np.einsum("kt,tij->kij", poly, fit.a) + lag
     raise InputError(f"fit: {type(fit).__name__} is not a RogerFit or MinimumStateFit")
+
+
+@dataclass(frozen=True)
+class RowwiseRogerFit:
+    """Roger fits of each row with its own lags (rows are independent in the output-side realisation,
+    so per-row lags cost no extra states): ``fits`` one :class:`RogerFit` per row, ``errors`` of all."""
+
+    fits: tuple[RogerFit, ...]
+    errors: FitErrors
+
+    @property
+    def lags(self) -> np.ndarray:
+        """float (n_rows, n_lags): each row's lags."""
+        return np.array([f.lags for f in self.fits])
+
+
+def _lawson_row(q: np.ndarray, k: np.ndarray, lags: np.ndarray, code: np.ndarray, iterations: int,
+                floor: float) -> tuple[float, np.ndarray]:
+    """Return (max relative error, coefficients (3 + n_lags, n_cols)) of the near-minimax Roger fit of one
+    row q (n_k, n_cols) with these lags: Lawson's iteration (weights ← weights·|error|) per column, the best
+    iterate kept; A0 = Re Q(k[0]). Columns with the same polynomial terms are solved together."""
+    a0 = q[0].real
+    y = q - a0
+    scale = np.abs(q).max(axis=0)
+    scale = np.maximum(scale, floor * scale.max() + np.finfo(float).tiny)
+    basis = np.column_stack([_poly_basis(k), _lag_basis(k, lags)])
+    coef = np.zeros((3 + lags.size, q.shape[1]))
+    coef[0] = a0
+    best = np.full(q.shape[1], np.inf)
+    for mask, poly in _groups(code):
+        terms = poly + list(range(2, basis.shape[1]))
+        x = _stack(basis[:, terms])  # (2 n_k, T)
+        yy = _stack(y[:, mask])  # (2 n_k, c)
+        w = np.ones_like(yy)
+        for _ in range(iterations):
+            g = np.einsum("kt,kc,ks->cts", x, w, x)
+            rhs = np.einsum("kt,kc->ct", x, w * yy)
+            c = np.einsum("cts,cs->ct", np.linalg.pinv(g, rcond=1e-14), rhs)  # (c, T); clipped lags may coincide
+            fit = basis[:, terms] @ c.T  # (n_k, c)
+            err = np.abs(fit - y[:, mask]) / scale[mask]
+            worst = err.max(axis=0)
+            better = worst < best[mask]
+            idx = np.flatnonzero(mask)
+            best[idx[better]] = worst[better]
+            full = np.zeros((3 + lags.size, better.sum()))
+            full[[t + 1 for t in terms]] = c[better].T
+            full[0] = a0[idx[better]]
+            coef[:, idx[better]] = full
+            e2 = np.concatenate([err, err])  # the same weight on the real and imaginary rows
+            w = w * e2
+            w = w / np.maximum(w.sum(axis=0, keepdims=True), np.finfo(float).tiny) * w.shape[0]
+            w = np.maximum(w, 1e-12)
+    return float(best.max()), coef
+
+
+def fit_roger_minimax(q, k, *, n_lags: int = 4, no_a2=None, no_a1=None, min_lag_ratio: float = 1.25,
+                      lag_max_rel: float = 30.0, iterations: int = 15, max_evaluations: int = 160,
+                      options: FitOptions = FitOptions()) -> RowwiseRogerFit:
+    """Return per-row Roger fits with near-minimax errors (each element's max_k relative error).
+
+    Each row gets its own ``n_lags`` lags, at least ``min_lag_ratio`` apart (so they cannot coalesce
+    into a repeated pole) and at most ``lag_max_rel``·k_max: Nelder–Mead on the lags over Lawson's
+    iteration for the coefficients (:func:`_lawson_row`), from the row's least-squares lags
+    (:func:`fit_roger`) and two spread starts. Same data conventions as :func:`fit_roger`.
+    """
+    q, k = _check_data(q, k, options)
+    no_a2 = _check_no_a2(no_a2, q.shape[2])
+    code = _poly_code(no_a2, no_a1)
+    _check_count(k, np.ones_like(k), 2 + 2 * n_lags, f"a Roger fit with {n_lags} lags")
+    k_max = k[-1]
+    lo, hi = np.log(options.lag_bounds_rel[0] * k_max), np.log(lag_max_rel * k_max)
+    step = np.log(min_lag_ratio)
+
+    def lags_of(theta):
+        logs = np.cumsum(np.r_[theta[0], step + np.abs(theta[1:])])
+        return np.exp(np.clip(logs, lo, hi))
+
+    fits, fitted = [], np.empty_like(q)
+    for i in range(q.shape[1]):
+        row = q[:, i]
+        ls = fit_roger(q[:, i : i + 1], k, n_lags=n_lags, optimize_lags=True,
+                       weights=Weights(per_element=relative_element_weights(q[:, i : i + 1])), no_a2=no_a2,
+                       no_a1=no_a1, options=options)
+        starts = []
+        for lg in (np.minimum(ls.lags, np.exp(hi) / min_lag_ratio ** np.arange(n_lags)[::-1]),
+                   k_max * np.geomspace(0.3, 10.0, n_lags), k_max * np.geomspace(0.6, 3.0, n_lags),
+                   k_max * np.geomspace(1.2, 15.0, n_lags)):
+            logs = np.log(np.sort(lg))
+            starts.append(np.r_[logs[0], np.maximum(np.diff(logs) - step, 0.0)])
+
+        def objective(theta, row=row):
+            return _lawson_row(row, k, lags_of(theta), code, iterations, options.error_floor)[0]
+
+        best = None
+        for theta0 in starts:
+            r = optimize.minimize(objective, theta0, method="Nelder-Mead",
+                                  options={"maxfev": max_evaluations, "xatol": 1e-3, "fatol": 1e-6})
+            if best is None or r.fun < best.fun:
+                best = r
+        lags = lags_of(best.x)
+        _, coef = _lawson_row(row, k, lags, code, 3 * iterations, options.error_floor)
+        a = coef[:, None, :]
+        err = _errors(q[:, i : i + 1], _roger_eval(a, lags, k), options.error_floor)
+        fits.append(RogerFit(_readonly(k), _readonly(lags), _readonly(a), _readonly(code < 2), err,
+                             _readonly(ls.heuristic_lags), ls.heuristic_errors, True))
+        fitted[:, i : i + 1] = _roger_eval(a, lags, k)
+    return RowwiseRogerFit(tuple(fits), _errors(q, fitted, options.error_floor))

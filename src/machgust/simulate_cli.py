@@ -32,7 +32,7 @@ class TimeModel:
 
 
 def build_time_model(scenario, *, dt_s: float = 0.005, method: str = "roger", n_lags: int = 6,
-                     n_zones: int | None = None) -> TimeModel:
+                     n_zones: int | None = None, zone_split: str = "entering") -> TimeModel:
     """Return the continuous and discrete aeroelastic models of ``scenario`` (needs [structure])."""
     from .aero import aero_from_scenario
     from .gaf import default_k
@@ -53,7 +53,8 @@ def build_time_model(scenario, *, dt_s: float = 0.005, method: str = "roger", n_
     nz = default_zone_count(length, ref.b_ref_m, float(k[-1])) if n_zones is None else int(n_zones)
     if grid.x0 < 0:
         raise InputError("surfaces: the gust is referenced to x = 0; put the foremost leading edge at x ≥ 0")
-    table = aero_table(setup, model, k, GustZones.uniform(grid.x0, grid.x0 + length, nz), fl.dynamic_pressure_pa)
+    table = aero_table(setup, model, k, GustZones.uniform(grid.x0, grid.x0 + length, nz), fl.dynamic_pressure_pa,
+                       split=zone_split)
     ss = build_state_space(model, table, b_ref_m=ref.b_ref_m, velocity_mps=fl.velocity_mps, method=method,
                            n_lags=n_lags)
     if not ss.is_stable():
@@ -70,7 +71,11 @@ def build_time_model(scenario, *, dt_s: float = 0.005, method: str = "roger", n_
 
 
 def add_fit_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--method", choices=("roger", "minimum-state"), default="roger")
+    p.add_argument("--method", choices=("roger", "roger-minimax", "minimum-state"), default="roger",
+                   help="roger: least squares, shared optimised lags per row group; roger-minimax: each "
+                        "generalized-force row near-minimax with its own lags (slower)")
+    p.add_argument("--zone-split", choices=("entering", "receiving"), default="entering",
+                   help="gust zones by where the gust enters (default) or by where the pressures act")
     p.add_argument("--lags", type=int, default=6, help="lag roots (Roger) or aerodynamic states (minimum-state)")
     p.add_argument("--zones", type=int, default=None, help="chordwise gust zones (default from k_max)")
     p.add_argument("--compare", action="store_true",
@@ -111,7 +116,8 @@ def run_fit(args: argparse.Namespace) -> dict[str, Any]:
     from . import rfa
     from .statespace import gaf_element_errors
 
-    tm = build_time_model(args.scenario, method=args.method, n_lags=args.lags, n_zones=args.zones)
+    tm = build_time_model(args.scenario, method=args.method, n_lags=args.lags, n_zones=args.zones,
+                          zone_split=args.zone_split)
     ss = tm.continuous
     fit = ss.fit
     n_h = ss.table.n_modes
@@ -142,7 +148,10 @@ def run_fit(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def human_fit(r: dict[str, Any]) -> str:
-    lines = [f"{r['method']} fit, lags {', '.join(f'{g:.4g}' for g in r['lags'])}: {r['n_states']} states "
+    lags = np.asarray(r["lags"], dtype=float)
+    lag_text = (", ".join(f"{g:.4g}" for g in lags) if lags.ndim == 1 else
+                "; ".join(", ".join(f"{g:.4g}" for g in row) for row in lags) + " (per row)")
+    lines = [f"{r['method']} fit, lags {lag_text}: {r['n_states']} states "
              f"({r['n_aero_states']} aerodynamic), {r['gust_zones']} gust zones, stable {r['stable']}",
              f"fit error relative to each element's max (modes and gust zones): max {r['max_rel_error']:.4f}, "
              f"rms {r['rms_rel_error']:.4f}",

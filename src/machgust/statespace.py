@@ -54,6 +54,25 @@ class GustZones:
     def delays_s(self, velocity_mps: float) -> np.ndarray:
         return self.x_ref_m / velocity_mps
 
+    def weights(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """Return (χ_z(x), ∂χ_z/∂x [1/m]), each float (n_zones, *x.shape): the hats on the nodes x_z
+        (χ_z(x_z) = 1, 0 at the neighbouring nodes, the end hats held at 1 beyond the end nodes), a
+        partition of unity (Σ_z χ_z = 1, Σ_z ∂χ_z/∂x = 0)."""
+        x = np.asarray(x, dtype=float)
+        nodes = self.x_ref_m
+        n = nodes.size
+        chi = np.empty((n, *x.shape))
+        dchi = np.zeros((n, *x.shape))
+        for z in range(n):
+            e = np.zeros(n)
+            e[z] = 1.0
+            chi[z] = np.interp(x, nodes, e)
+            if z > 0:
+                dchi[z][(x > nodes[z - 1]) & (x <= nodes[z])] = 1.0 / (nodes[z] - nodes[z - 1])
+            if z < n - 1:
+                dchi[z][(x > nodes[z]) & (x <= nodes[z + 1])] = -1.0 / (nodes[z + 1] - nodes[z])
+        return chi, dchi
+
 
 def default_zone_count(length_m: float, b_ref_m: float, k_max: float) -> int:
     """Return a zone count whose half-length keeps the residual in-zone delay below 0.5 rad at k_max."""
@@ -73,8 +92,24 @@ class AeroTable:
     load_units: tuple[str, ...]
 
 
-def aero_table(setup: AeroSetup, model, k, zones: GustZones, q_pa: float, stations=None) -> AeroTable:
-    """Return the mode and zone columns of the generalized forces and of every station load."""
+ZONE_SPLITS = ("entering", "receiving")
+
+
+def aero_table(setup: AeroSetup, model, k, zones: GustZones, q_pa: float, stations=None,
+               split: str = "entering") -> AeroTable:
+    """Return the mode and zone columns of the generalized forces and of every station load.
+
+    ``split``: ``"entering"`` — zone z's column is the response to the gust on zone z only (the module
+    docstring); ``"receiving"`` — one solve with the whole gust field, whose pressures are split over
+    the zones by the partition of unity of :meth:`GustZones.weights` (zone z: the forces its boxes
+    carry). Either way zone z is referenced to the gust at x_z and the zones add up, with their delays,
+    to the full gust column. Receiving zones hold only a short residual delay (what the forward Mach
+    cone saw a little earlier), entering zones the whole downstream wave delay.
+    """
+    if split not in ZONE_SPLITS:
+        raise InputError(f"--zone-split: {split!r} is not one of {', '.join(ZONE_SPLITS)}")
+    if split == "receiving":
+        return _receiving_table(setup, model, k, zones, q_pa, stations)
     b = setup.b_ref_m
     shapes = modal_shapes(model.shapes)
     n_h = model.n_modes
@@ -106,6 +141,47 @@ def aero_table(setup: AeroSetup, model, k, zones: GustZones, q_pa: float, statio
         rows.append(q_pa * np.asarray(weights).reshape(len(weights), -1) @ forces if weights else
                     np.zeros((0, forces.shape[1])))
     q = np.concatenate([q_modal, np.array(rows)], axis=1)
+    return AeroTable(f.k, q, n_h, zones, tuple(names), tuple(units))
+
+
+def _receiving_table(setup: AeroSetup, model, k, zones: GustZones, q_pa: float, stations) -> AeroTable:
+    b = setup.b_ref_m
+    shapes = modal_shapes(model.shapes)
+    n_h, n_z = model.n_modes, zones.x_ref_m.size
+
+    def upwash(x, y, wu):
+        sh = shapes(x, y)
+        modes = np.moveaxis(b * sh[1] + 1j * wu * b * sh[0], 0, -1)
+        return np.concatenate([modes, -np.exp(-1j * wu * np.asarray(x))[..., None]], axis=-1)
+
+    def weights(x, y):
+        phi, slope = shapes(x, y)
+        chi, dchi = zones.weights(x)
+        zphi = (phi[:, None] * chi[None]).reshape(n_h * n_z, *np.shape(x))
+        zslope = (slope[:, None] * chi[None] + phi[:, None] * dchi[None]).reshape(n_h * n_z, *np.shape(x))
+        return np.stack([np.concatenate([phi, zphi]), np.concatenate([slope, zslope])])
+
+    f = force_integrals(setup, k, upwash, weights, keep_solutions=True)
+    ref = np.exp(1j * f.k[:, None] * zones.x_ref_m[None, :] / b)  # zone z referenced to the gust at x_z
+    q_zones = f.total[:, n_h:, n_h].reshape(f.k.size, n_h, n_z) * ref[:, None, :]
+    q_modal = q_pa * np.concatenate([f.total[:, :n_h, :n_h], q_zones], axis=2)
+    chosen = model.stations if stations is None else [model.station(s) for s in stations]
+    xc, yc = f.solutions[0][0].grid.centres()
+    box_xy = np.column_stack([xc.ravel(), yc.ravel()])
+    chi_box = zones.weights(box_xy[:, 0])[0]  # (n_z, n_boxes)
+    names, units, load_w = [], [], []
+    for st in chosen:
+        for suffix, unit, wb in _station_weights(st, box_xy):
+            names.append(f"{st.name}_{suffix}")
+            units.append(unit)
+            load_w.append(wb)
+    load_w = np.asarray(load_w).reshape(len(load_w), -1)
+    rows = []
+    for ik, parts in enumerate(f.solutions):
+        forces = sum(s.box_forces() for s in parts).reshape(box_xy.shape[0], -1)
+        zone_part = (load_w @ (chi_box.T * forces[:, n_h:])) * ref[ik]
+        rows.append(q_pa * np.concatenate([load_w @ forces[:, :n_h], zone_part], axis=1))
+    q = np.concatenate([q_modal, np.array(rows).reshape(f.k.size, len(names), n_h + n_z)], axis=1)
     return AeroTable(f.k, q, n_h, zones, tuple(names), tuple(units))
 
 
@@ -180,12 +256,16 @@ def fit_aero(table: AeroTable, *, b_ref_m: float, velocity_mps: float, method: s
     zone_cols = np.r_[np.zeros(n_h, bool), np.ones(n_z, bool)]
     # Roger rows are independent given the lags: the generalized forces and the load rows each get
     # their own optimised lags (same state count as one shared set).
-    groups = [np.arange(n_h), np.arange(n_h, q.shape[1])] if method == "roger" else [np.arange(q.shape[1])]
+    groups = ([np.arange(n_h), np.arange(n_h, q.shape[1])] if method in ("roger", "roger-minimax")
+              else [np.arange(q.shape[1])])
     fits, parts = [], []
     for rows in groups:
         if rows.size == 0:
             continue
-        fit, part = _fit_rows(qn[:, rows], table.k, zone_cols, method, n_lags, b_ref_m, velocity_mps)
+        # roger-minimax: the generalized forces row by row (near-minimax, own lags); the load rows by
+        # least squares (they feed no dynamics).
+        how = "roger" if method == "roger-minimax" and rows[0] >= n_h else method
+        fit, part = _fit_rows(qn[:, rows], table.k, zone_cols, how, n_lags, b_ref_m, velocity_mps)
         fits.append(fit)
         parts.append((rows, part))
     aero = _stack_rows(parts, q.shape[1], q.shape[2])
@@ -323,11 +403,15 @@ def _fit_rows(qn, k, zone_cols, method, n_lags, b_ref_m, velocity_mps):
         fit = rfa.fit_roger(qn, k, n_lags=n_lags, optimize_lags=True, weights=weights,
                             no_a2=zone_cols, no_a1=zone_cols)
         return fit, rfa_time.roger_state_space(fit, b_ref_m, velocity_mps)
+    if method == "roger-minimax":
+        fit = rfa.fit_roger_minimax(qn, k, n_lags=n_lags, no_a2=zone_cols, no_a1=zone_cols)
+        parts = [(np.array([i]), rfa_time.roger_state_space(f, b_ref_m, velocity_mps)) for i, f in enumerate(fit.fits)]
+        return fit, _stack_rows(parts, qn.shape[1], qn.shape[2])
     if method == "minimum-state":
         fit = rfa.fit_minimum_state(qn, k, n_lags, optimize_lags=True, weights=weights,
                                     no_a2=zone_cols, no_a1=zone_cols)
         return fit, rfa_time.minimum_state_state_space(fit, b_ref_m, velocity_mps)
-    raise InputError(f"--method: {method!r} is not one of 'roger', 'minimum-state'")
+    raise InputError(f"--method: {method!r} is not one of 'roger', 'roger-minimax', 'minimum-state'")
 
 
 def _stack_rows(parts, n_rows: int, n_cols: int) -> rfa_time.AeroStateSpace:
