@@ -84,8 +84,10 @@ def test_state_space_rms_matches_psd(sst):
         assert rms == pytest.approx(a.stats.rms[i], rel=0.01), name
 
 
-def test_gust_zones_add_up_to_the_full_gust_column():
-    # Linearity: Σ_z Q_hz(k)·exp(−ik x_z/b) equals the one-zone column with its phase at x = 0.
+@pytest.mark.parametrize("split", ["entering", "receiving"])
+def test_gust_zones_add_up_to_the_full_gust_column(split):
+    # Linearity: Σ_z Q_hz(k)·exp(−ik x_z/b) equals the one-zone column with its phase at x = 0, for
+    # the generalized forces and the station loads, whichever way the zones are split.
     sc = load_scenario(SEED)
     from machgust.aero import aero_from_scenario
     from machgust.commands import modal_model_of
@@ -95,13 +97,20 @@ def test_gust_zones_add_up_to_the_full_gust_column():
     k = np.array([0.0, 0.1, 0.4])
     grid = setup.grid
     length = max(p.x_max for p in grid.panels) - grid.x0
-    many = aero_table(setup, model, k, GustZones.uniform(grid.x0, grid.x0 + length, 5), 1.0, stations=[])
-    one = aero_table(setup, model, k, GustZones(np.array([-np.inf, np.inf]), np.array([0.0])), 1.0, stations=[])
+    zones = GustZones.uniform(grid.x0, grid.x0 + length, 5)
+    many = aero_table(setup, model, k, zones, 1.0, split=split)
+    one = aero_table(setup, model, k, GustZones(np.array([-np.inf, np.inf]), np.array([0.0])), 1.0)
     n_h = model.n_modes
     b = sc.reference.b_ref_m
     summed = np.einsum("khz,kz->kh", many.q[:, :, n_h:],
                        np.exp(-1j * k[:, None] * many.zones.x_ref_m[None, :] / b))
     assert_allclose(summed, one.q[:, :, n_h], rtol=1e-10, atol=1e-10 * np.abs(one.q).max())
+    assert_allclose(many.q[:, :, :n_h], one.q[:, :, :n_h], rtol=1e-12, atol=1e-12 * np.abs(one.q).max())
+    if split == "receiving":  # the zones' hats are a partition of unity
+        x = np.linspace(grid.x0 - 1.0, grid.x0 + length + 1.0, 301)
+        chi, dchi = zones.weights(x)
+        assert_allclose(chi.sum(axis=0), 1.0, atol=1e-14)
+        assert_allclose(dchi.sum(axis=0), 0.0, atol=1e-12)
 
 
 def small_model(dt=0.01, delays=(0.0, 2.5)):
@@ -470,30 +479,6 @@ def test_modal_form_falls_back_on_a_defective_matrix_and_follows_the_model():
     # a copy that shares meta but not A gets its own form
     other = DiscreteModel(**{**{f: getattr(rot, f) for f in rot.__dataclass_fields__}, "a": rot.a * 0.5})
     assert modal_form(other) is not form and modal_form(other).lam_pair[0] == pytest.approx(0.5 * (0.9 + 0.2j))
-
-
-def test_receiving_zones_are_a_partition_and_add_up_to_the_full_gust_column():
-    sc = load_scenario(SEED)
-    from machgust.aero import aero_from_scenario
-    from machgust.commands import modal_model_of
-
-    model = modal_model_of(sc)
-    setup = aero_from_scenario(sc)
-    k = np.array([0.0, 0.1, 0.4])
-    grid = setup.grid
-    length = max(p.x_max for p in grid.panels) - grid.x0
-    zones = GustZones.uniform(grid.x0, grid.x0 + length, 5)
-    x = np.linspace(grid.x0 - 1.0, grid.x0 + length + 1.0, 301)
-    chi, dchi = zones.weights(x)
-    assert_allclose(chi.sum(axis=0), 1.0, atol=1e-14)
-    assert_allclose(dchi.sum(axis=0), 0.0, atol=1e-12)
-    many = aero_table(setup, model, k, zones, 1.0, split="receiving")
-    one = aero_table(setup, model, k, GustZones(np.array([-np.inf, np.inf]), np.array([0.0])), 1.0)
-    n_h = model.n_modes
-    b = sc.reference.b_ref_m
-    summed = np.einsum("khz,kz->kh", many.q[:, :, n_h:], np.exp(-1j * k[:, None] * many.zones.x_ref_m[None, :] / b))
-    assert_allclose(summed, one.q[:, :, n_h], rtol=1e-10, atol=1e-10 * np.abs(one.q).max())
-    assert_allclose(many.q[:, :, :n_h], one.q[:, :, :n_h], rtol=1e-12, atol=1e-12 * np.abs(one.q).max())
 
 
 def test_roger_minimax_recovers_a_known_row():

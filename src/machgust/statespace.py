@@ -125,9 +125,17 @@ def aero_table(setup: AeroSetup, model, k, zones: GustZones, q_pa: float, statio
 
     f = force_integrals(setup, k, upwash, shapes, keep_solutions=True)
     q_modal = q_pa * f.total  # (n_k, n_h, n_h + n_z)
+    names, units, load_w, _ = _load_weights(model, stations, f)
+    rows = [q_pa * load_w @ forces for forces in _box_forces(f)]
+    q = np.concatenate([q_modal, np.array(rows).reshape(f.k.size, len(names), n_h + zones.x_ref_m.size)], axis=1)
+    return AeroTable(f.k, q, n_h, zones, tuple(names), tuple(units))
+
+
+def _load_weights(model, stations, f) -> tuple[list[str], list[str], np.ndarray, np.ndarray]:
+    """Return the station loads' names, units, box weights (n_loads, n_boxes) and the box centres (n_boxes, 2)
+    of the force integrals ``f``'s grid (``stations``: names, or None for all of the model's)."""
     chosen = model.stations if stations is None else [model.station(s) for s in stations]
-    sol0 = f.solutions[0][0]
-    xc, yc = sol0.grid.centres()
+    xc, yc = f.solutions[0][0].grid.centres()
     box_xy = np.column_stack([xc.ravel(), yc.ravel()])
     names, units, weights = [], [], []
     for st in chosen:
@@ -135,13 +143,14 @@ def aero_table(setup: AeroSetup, model, k, zones: GustZones, q_pa: float, statio
             names.append(f"{st.name}_{suffix}")
             units.append(unit)
             weights.append(wb)
-    rows = []
+    return names, units, np.asarray(weights).reshape(len(weights), box_xy.shape[0]), box_xy
+
+
+def _box_forces(f):
+    """Yield each reduced frequency's box forces of ``f``, float (n_boxes, n_upwash), its groups summed."""
     for parts in f.solutions:
-        forces = sum(s.box_forces() for s in parts).reshape(box_xy.shape[0], -1)
-        rows.append(q_pa * np.asarray(weights).reshape(len(weights), -1) @ forces if weights else
-                    np.zeros((0, forces.shape[1])))
-    q = np.concatenate([q_modal, np.array(rows)], axis=1)
-    return AeroTable(f.k, q, n_h, zones, tuple(names), tuple(units))
+        forces = sum(s.box_forces() for s in parts)
+        yield forces.reshape(-1, forces.shape[-1])
 
 
 def _receiving_table(setup: AeroSetup, model, k, zones: GustZones, q_pa: float, stations) -> AeroTable:
@@ -165,20 +174,10 @@ def _receiving_table(setup: AeroSetup, model, k, zones: GustZones, q_pa: float, 
     ref = np.exp(1j * f.k[:, None] * zones.x_ref_m[None, :] / b)  # zone z referenced to the gust at x_z
     q_zones = f.total[:, n_h:, n_h].reshape(f.k.size, n_h, n_z) * ref[:, None, :]
     q_modal = q_pa * np.concatenate([f.total[:, :n_h, :n_h], q_zones], axis=2)
-    chosen = model.stations if stations is None else [model.station(s) for s in stations]
-    xc, yc = f.solutions[0][0].grid.centres()
-    box_xy = np.column_stack([xc.ravel(), yc.ravel()])
+    names, units, load_w, box_xy = _load_weights(model, stations, f)
     chi_box = zones.weights(box_xy[:, 0])[0]  # (n_z, n_boxes)
-    names, units, load_w = [], [], []
-    for st in chosen:
-        for suffix, unit, wb in _station_weights(st, box_xy):
-            names.append(f"{st.name}_{suffix}")
-            units.append(unit)
-            load_w.append(wb)
-    load_w = np.asarray(load_w).reshape(len(load_w), -1)
     rows = []
-    for ik, parts in enumerate(f.solutions):
-        forces = sum(s.box_forces() for s in parts).reshape(box_xy.shape[0], -1)
+    for ik, forces in enumerate(_box_forces(f)):
         zone_part = (load_w @ (chi_box.T * forces[:, n_h:])) * ref[ik]
         rows.append(q_pa * np.concatenate([load_w @ forces[:, :n_h], zone_part], axis=1))
     q = np.concatenate([q_modal, np.array(rows).reshape(f.k.size, len(names), n_h + n_z)], axis=1)
