@@ -167,6 +167,23 @@ class BoxGrid:
         sel = slice(None) if panels is None else list(panels)
         return np.minimum(self.fraction[:, :, sel].sum(axis=-1), 1.0)
 
+    def leading_edge_cut(self, panels: Sequence[int] | None = None) -> np.ndarray:
+        """Return True for boxes that a leading edge of the given panels (all if None) passes
+        through, bool (n_rows, n_cols)."""
+        sel = range(len(self.panels)) if panels is None else panels
+        xe = self.x0 + np.arange(self.n_rows + 1) * self.dx
+        ye = np.arange(self.n_cols + 1) * self.dy
+        cut = np.zeros((self.n_rows, self.n_cols), bool)
+        for i in sel:
+            p = self.panels[i]
+            lo = np.maximum(ye[:-1], p.y0)
+            hi = np.minimum(ye[1:], p.y1)
+            ok = hi > lo
+            xa, xb = p.x_le(lo), p.x_le(hi)
+            x_min, x_max = np.minimum(xa, xb), np.maximum(xa, xb)
+            cut |= ok[None, :] & (x_max[None, :] > xe[:-1, None]) & (x_min[None, :] < xe[1:, None])
+        return cut
+
     def box_types(self, panels: Sequence[int] | None = None) -> np.ndarray:
         """Return the box type (WING, DIAPHRAGM, WAKE, IDLE) of each box, int (n_rows, n_cols).
 

@@ -315,7 +315,22 @@ def _march(
     panels: list[int] | None,
     direct: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, TrailingEdges]:
-    """March ψ = Σ C·s row by row (ψ = −β/(2dx)·ΔΦ/U); return ψ, strengths and edges (in ψ)."""
+    """March ψ = Σ C·s row by row (ψ = −β/(2dx)·ΔΦ/U); return ψ, strengths and edges (in ψ).
+
+    Edge boxes are treated so that the result varies smoothly as an edge moves across the
+    lattice instead of jumping when an edge crosses a box centre:
+
+    - a box cut by a leading edge, with nothing upstream of it in its column, gets the strength
+      s = f·w + (1 − f)·u₀, f its area fraction on the wing and u₀ the diaphragm upwash that would
+      make ΔΦ = 0 at its centre; its ΔΦ is then f·ΔΦ_wing, the area average over the box;
+    - a wing box cut by a trailing edge keeps the strength f·w for the boxes downstream, but its
+      own ΔΦ is the point value at its centre (full upwash over the box's forward half), from
+      which the trailing-edge value is extrapolated;
+    - near a tip, where the chord spans too few boxes for an extrapolation along the column, the
+      trailing-edge ΔΦ follows ΔΦ² = a·t + b·t² in the distance t from the tip (√t at a subsonic
+      edge, ∝ t at a supersonic one; exact for conical flow), fitted to the columns inboard and
+      averaged over the column.
+    """
     n_rows, n_cols = types.shape
     n_up = upwash.shape[2]
     n_span = C.shape[1]
@@ -336,12 +351,12 @@ def _march(
     te_psi = np.zeros((n_cols, n_up), complex)
     te_x = np.zeros(n_cols)
     run_start = np.full(n_cols, -1)
-    e_col: list[int] = []
-    e_x: list[float] = []
-    e_w: list[float] = []
-    e_p: list[int] = []
-    e_v: list[np.ndarray] = []
+    edges = _EdgeList(grid, types, active, n_up)
     buf = np.zeros((n_fft, n_up), complex)
+    on_wing = types == WING
+    behind = np.zeros(n_cols, bool)  # the column has passed a trailing edge: a wake lies ahead
+    cut_le = (frac > 0.0) & (frac < 1.0) & grid.leading_edge_cut(panels)
+    point = on_wing & ~cut_le
     toeplitz = _mirrored_toeplitz(C, n_cols) if direct else None
     for m in range(n_rows):
         if m > 0 and toeplitz is not None:
@@ -360,16 +375,10 @@ def _march(
         # Trailing edges passed between row m−1 and row m.
         if m > 0:
             ended = np.flatnonzero((types[m - 1] == WING) & ~wing)
-            for n in ended:
-                p = int(grid.owner[m - 1, n])
-                x_t = float(grid.panels[p].x_te(np.array(yc[n])))
-                te_psi[n] = _edge_value(psi[:, n], run_start[n], m - 1, xc, x_t, grid.panels[p], yc[n])
+            for n, x_t, value in edges.trailing(ended, m - 1, psi, run_start, xc, yc):
+                te_psi[n] = value
                 te_x[n] = x_t
-                e_col.append(n)
-                e_x.append(x_t)
-                e_w.append(_edge_width(grid, p, n, active))
-                e_p.append(p)
-                e_v.append(te_psi[n].copy())
+                behind[n] = True
         starts = wing & ((types[m - 1] != WING) if m > 0 else True)
         run_start[starts] = m
         if m > 0:
@@ -378,38 +387,138 @@ def _march(
             for n in np.flatnonzero(starts & (types[m - 1] == WAKE)):
                 p = int(grid.owner[m, n])
                 x_l = float(grid.panels[p].x_le(np.array(yc[n])))
-                e_col.append(int(n))
-                e_x.append(x_l)
-                e_w.append(-_edge_width(grid, p, n, active))
-                e_p.append(p)
-                e_v.append(te_psi[n] * np.exp(-1j * omega_over_u * (x_l - te_x[n])))
+                edges.add(int(n), x_l, -_edge_width(grid, p, int(n), active), p,
+                          te_psi[n] * np.exp(-1j * omega_over_u * (x_l - te_x[n])))
         diaph = t_row == DIAPHRAGM
         row[diaph] = -s_prev[diaph] / c00
+        cut = cut_le[m]
+        f = frac[m, cut, None]
+        # The off-wing part of the box: diaphragm (ΔΦ = 0) or, behind another surface, its wake.
+        off = np.where(behind[cut, None], te_psi[cut] * np.exp(-1j * omega_over_u * (xc[m] - te_x[cut]))[:, None], 0.0)
+        row[cut] = f * upwash[m, cut] + (1.0 - f) * (off - s_prev[cut]) / c00
         wake = t_row == WAKE
         if np.any(wake):
             lag = np.exp(-1j * omega_over_u * (xc[m] - te_x[wake]))
             row[wake] = (te_psi[wake] * lag[:, None] - s_prev[wake]) / c00
         psi[m] = c00 * row + s_prev
+        pt = point[m]
+        psi[m, pt] = c00 * upwash[m, pt] + s_prev[pt]
         strength[m] = row
         buf[:n_cols] = row
         wf[:, m, :] = sfft.dct(buf, type=2, axis=0)
     # Runs that reach the last row end at their trailing edge inside it.
-    for n in np.flatnonzero(types[-1] == WING):
-        p = int(grid.owner[-1, n])
-        x_t = float(grid.panels[p].x_te(np.array(yc[n])))
-        e_col.append(int(n))
-        e_x.append(x_t)
-        e_w.append(_edge_width(grid, p, n, active))
-        e_p.append(p)
-        e_v.append(_edge_value(psi[:, n], run_start[n], n_rows - 1, xc, x_t, grid.panels[p], yc[n]))
-    edges = TrailingEdges(
-        np.array(e_col, int),
-        np.array(e_x, float),
-        np.array(e_w, float),
-        np.array(e_p, int),
-        np.array(e_v, complex).reshape(len(e_col), n_up),
-    )
-    return psi, strength, edges
+    edges.trailing(np.flatnonzero(types[-1] == WING), n_rows - 1, psi, run_start, xc, yc)
+    # A column near a tip can hold lifting area without a single box centre on the wing.
+    for n in np.flatnonzero((frac > 0.0).any(axis=0) & ~on_wing.any(axis=0)):
+        edges.tip_only(int(n), frac[:, n], yc[n])
+    return psi, strength, edges.result()
+
+
+_TIP_RUN = 3.0
+"""Chord at a column's centre [box chords] below which its trailing-edge value comes from the tip law."""
+_TIP_REFS = 4
+"""Inboard columns the tip law is fitted to."""
+
+
+class _EdgeList:
+    """The edge crossings of one march (see :func:`_march` for the tip law)."""
+
+    def __init__(self, grid: BoxGrid, types: np.ndarray, active: set[int], n_up: int):
+        self.grid, self.types, self.active, self.n_up = grid, types, active, n_up
+        self.col: list[int] = []
+        self.x: list[float] = []
+        self.width: list[float] = []
+        self.panel: list[int] = []
+        self.value: list[np.ndarray] = []
+        self.long_te: dict[int, tuple[float, np.ndarray]] = {}  # column → (t [m], ψ) of long runs
+
+    def add(self, n: int, x: float, width: float, p: int, value: np.ndarray) -> None:
+        self.col.append(n)
+        self.x.append(x)
+        self.width.append(width)
+        self.panel.append(p)
+        self.value.append(np.array(value, complex))
+
+    def trailing(self, cols, last: int, psi, run_start, xc, yc) -> list[tuple[int, float, np.ndarray]]:
+        """Add the trailing edges of the runs in ``cols`` that end in row ``last``, inboard first;
+        return (column, edge x, edge value) of each."""
+        grid = self.grid
+        out = []
+        for n in sorted(int(c) for c in cols):
+            p = int(grid.owner[last, n])
+            panel = grid.panels[p]
+            x_t = float(panel.x_te(np.array(yc[n])))
+            start = int(run_start[n])
+            value = _edge_value(psi[:, n], start, last, xc, x_t, panel, yc[n])
+            width = _edge_width(grid, p, n, self.active)
+            free = not (start > 0 and self.types[start - 1, n] == WAKE)
+            t_c = _tip_y(grid, p, self.active) - yc[n]
+            if free and t_c > 0:
+                x_le = float(grid.panels[int(grid.owner[start, n])].x_le(np.array(yc[n])))
+                if x_t - x_le >= _TIP_RUN * grid.dx:
+                    self.long_te[n] = (t_c, value)
+                else:
+                    tip = self._tip_value(n, t_c, width)
+                    value = value if tip is None else tip
+            self.add(n, x_t, width, p, value)
+            out.append((n, x_t, value))
+        return out
+
+    def tip_only(self, n: int, frac_col: np.ndarray, y: float) -> None:
+        """Add the trailing edge of column n, which has lifting area but no wing box, from the
+        tip law (nothing when there are no long columns inboard to fit it to)."""
+        grid = self.grid
+        m = int(np.argmax(frac_col))
+        p = max(self.active, key=lambda q: grid.fraction[m, n, q])
+        t_c = _tip_y(grid, p, self.active) - y
+        width = _edge_width(grid, p, n, self.active)
+        value = self._tip_value(n, t_c, width) if t_c > 0 and width > 0 else None
+        if value is not None:
+            self.add(n, float(grid.panels[p].x_te(np.array(y))), width, p, value)
+
+    def _tip_value(self, n: int, t_c: float, width: float) -> np.ndarray | None:
+        """Return the column mean of the tip law fitted to the nearest long columns inboard of n,
+        or None without two of them close by."""
+        refs = [c for c in range(n - 1, max(n - 3 * _TIP_REFS, 0) - 1, -1) if c in self.long_te][:_TIP_REFS]
+        if len(refs) < 2:
+            return None
+        t = np.array([self.long_te[c][0] for c in refs])
+        v = np.array([self.long_te[c][1] for c in refs])  # (n_ref, n_up)
+        coef = np.linalg.lstsq(np.stack([t, t * t], axis=1), v * v, rcond=None)[0]  # a, b: (2, n_up)
+        # ∫ √(a·t + b·t²) dt over the lifting part of the column, in u = √t (a smooth integrand).
+        hi = t_c + 0.5 * self.grid.dy
+        lo = max(hi - width, 0.0)
+        u, wu = leggauss(8)
+        ua, ub = math.sqrt(lo), math.sqrt(hi)
+        uu = (0.5 * (ub - ua) * (u + 1.0) + ua)[:, None]
+        root = np.sqrt(coef[0] + coef[1] * uu * uu + 0j)  # (8, n_up)
+        integral = 0.5 * (ub - ua) * np.sum(wu[:, None] * 2.0 * uu * uu * root, axis=0)
+        # The branch that continues the nearest reference column's value.
+        near = math.sqrt(t[0]) * np.sqrt(coef[0] + coef[1] * t[0] + 0j)
+        sign = np.where((near.conj() * v[0]).real < 0.0, -1.0, 1.0)
+        return sign * integral / width
+
+    def result(self) -> TrailingEdges:
+        return TrailingEdges(
+            np.array(self.col, int),
+            np.array(self.x, float),
+            np.array(self.width, float),
+            np.array(self.panel, int),
+            np.array(self.value, complex).reshape(len(self.col), self.n_up),
+        )
+
+
+def _tip_y(grid: BoxGrid, p: int, active: set[int]) -> float:
+    """Return the outboard tip y [m] of panel p with its cranked continuations."""
+    hi = grid.panels[p].y1
+    changed = True
+    while changed:
+        changed = False
+        for q in active:
+            other = grid.panels[q]
+            if q != p and abs(other.y0 - hi) < 1e-9 * max(1.0, hi) and other.y1 > hi:
+                hi, changed = other.y1, True
+    return hi
 
 
 def _mirrored_toeplitz(C: np.ndarray, n_cols: int) -> np.ndarray:
