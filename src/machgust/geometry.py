@@ -167,10 +167,14 @@ class BoxGrid:
         sel = slice(None) if panels is None else list(panels)
         return np.minimum(self.fraction[:, :, sel].sum(axis=-1), 1.0)
 
-    def leading_edge_cut(self, panels: Sequence[int] | None = None) -> np.ndarray:
+    def leading_edge_cut(self, panels: Sequence[int] | None = None, *, subsonic: bool | None = None) -> np.ndarray:
         """Return True for boxes that a leading edge of the given panels (all if None) passes
-        through, bool (n_rows, n_cols)."""
+        through, bool (n_rows, n_cols); ``subsonic`` True/False keeps only edges swept behind /
+        ahead of the Mach lines (β·cot Λ < 1 / ≥ 1)."""
         sel = range(len(self.panels)) if panels is None else panels
+        if subsonic is not None:
+            sel = [i for i in sel
+                   if (abs(self.panels[i].tan_sweep) * 1.0 > self.beta) == subsonic]
         xe = self.x0 + np.arange(self.n_rows + 1) * self.dx
         ye = np.arange(self.n_cols + 1) * self.dy
         cut = np.zeros((self.n_rows, self.n_cols), bool)

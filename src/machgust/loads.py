@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import beam
 from .beam import FUSELAGE_COMPONENTS
 from .errors import InputError
 from .frequency import G0_MPS2, AeroelasticSystem, KSpline
@@ -68,14 +69,63 @@ def default_pilot_x_m(model) -> float:
     return float(x.min() + 0.08 * (x.max() - x.min()))
 
 
-def _station_weights(station, points: np.ndarray, components=None) -> list[tuple[str, str, np.ndarray]]:
-    """Return (suffix, unit, weight per point) of shear, bending (and torque) at ``station``."""
+def _station_weights(station, points: np.ndarray, components=None,
+                     box: tuple[float, float] | None = None) -> list[tuple[str, str, np.ndarray]]:
+    """Return (suffix, unit, weight per point) of shear, bending (and torque) at ``station``.
+
+    With ``box`` = (dx, dy) [m] the points are centres of boxes of that size, and a box that the cut
+    passes through counts with the part of it on the summed side, its arms taken at that part's
+    centroid (so that loads do not jump as the cut moves across the box lattice).
+    """
     free = station.free_side(points, components).astype(float) * station.symmetry_factor
     arms = station.lever_arms(points)
+    if box is not None:
+        pts = np.asarray(points, float).reshape(-1, 2)
+        on_comp = True
+        if station.component not in FUSELAGE_COMPONENTS:
+            on_comp = beam.components_at(pts, station.surfaces) == station.component
+        frac, centroid = _half_plane_part(pts, box, station.point, station.axis)
+        free = frac * on_comp * station.symmetry_factor
+        arms = station.lever_arms(centroid)
     out = [("shear_N", "N", free), ("bending_Nm", "N*m", free * arms[:, 0])]
     if station.component not in FUSELAGE_COMPONENTS:
         out.append(("torque_Nm", "N*m", -free * arms[:, 1]))
     return out
+
+
+def _half_plane_part(centres: np.ndarray, box: tuple[float, float], point: np.ndarray,
+                     axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return the area fraction of each box on the side (p − point)·axis > 0, float (n,), and the
+    centroid of that part [m], float (n, 2) (the box centre where the fraction is 0).
+
+    The rectangle clipped by the half-plane (one Sutherland–Hodgman pass, at most 8 vertices, the
+    missing ones filled by repeating a vertex, which adds nothing to the shoelace sums).
+    """
+    dx, dy = box
+    half = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]]) * np.array([dx, dy])
+    v = centres[:, None, :] + half[None]  # (n, 4, 2)
+    g = (v - point) @ axis  # (n, 4)
+    v1, g1 = np.roll(v, -1, axis=1), np.roll(g, -1, axis=1)
+    inside, inside1 = g > 0.0, g1 > 0.0
+    denom = np.where(g == g1, 1.0, g - g1)
+    cross = v + (g / denom)[..., None] * (v1 - v)
+    pts = np.stack([v, cross], axis=2).reshape(-1, 8, 2)
+    valid = np.stack([inside, inside != inside1], axis=2).reshape(-1, 8)
+    idx = np.where(valid, np.arange(8), -1)
+    idx = np.maximum.accumulate(idx, axis=1)
+    last = idx[:, -1:]
+    idx = np.where(idx < 0, last, idx)
+    poly = np.take_along_axis(pts, np.maximum(idx, 0)[..., None], axis=1)  # (n, 8, 2)
+    nxt = np.roll(poly, -1, axis=1)
+    c = poly[..., 0] * nxt[..., 1] - nxt[..., 0] * poly[..., 1]
+    area = 0.5 * c.sum(axis=1)
+    some = (last[:, 0] >= 0) & (np.abs(area) > 1e-14 * dx * dy)
+    safe = np.where(some, area, 1.0)
+    cx = ((poly[..., 0] + nxt[..., 0]) * c).sum(axis=1) / (6.0 * safe)
+    cy = ((poly[..., 1] + nxt[..., 1]) * c).sum(axis=1) / (6.0 * safe)
+    frac = np.where(some, np.abs(area) / (dx * dy), 0.0)
+    centroid = np.where(some[:, None], np.column_stack([cx, cy]), centres)
+    return np.clip(frac, 0.0, 1.0), centroid
 
 
 def build_outputs(model, gaf, *, pilot_x_m: float | None = None, stations: Sequence | None = None,
@@ -113,7 +163,7 @@ def build_outputs(model, gaf, *, pilot_x_m: float | None = None, stations: Seque
         lifting |= (sol.area > 0.0).ravel()
     box_w = []
     for st in chosen:
-        on_wing = _station_weights(st, box_xy[lifting])
+        on_wing = _station_weights(st, box_xy[lifting], box=(sol0.grid.dx, sol0.grid.dy))
         for (suffix, unit, wn), (_, _, wb) in zip(_station_weights(st, model.node_xy, model.node_component),
                                                   on_wing, strict=True):
             names.append(f"{st.name}_{suffix}")

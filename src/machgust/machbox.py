@@ -327,9 +327,9 @@ def _march(
       own ΔΦ is the point value at its centre (full upwash over the box's forward half), from
       which the trailing-edge value is extrapolated;
     - near a tip, where the chord spans too few boxes for an extrapolation along the column, the
-      trailing-edge ΔΦ follows ΔΦ² = a·t + b·t² in the distance t from the tip (√t at a subsonic
-      edge, ∝ t at a supersonic one; exact for conical flow), fitted to the columns inboard and
-      averaged over the column.
+      trailing-edge ΔΦ follows c₀·√t + c₁·t + c₂·t^{3/2} in the distance t from the tip (√t at a
+      subsonic edge, ∝ t at a supersonic one), fitted to the columns inboard and averaged over
+      the column.
     """
     n_rows, n_cols = types.shape
     n_up = upwash.shape[2]
@@ -355,8 +355,10 @@ def _march(
     buf = np.zeros((n_fft, n_up), complex)
     on_wing = types == WING
     behind = np.zeros(n_cols, bool)  # the column has passed a trailing edge: a wake lies ahead
-    cut_le = (frac > 0.0) & (frac < 1.0) & grid.leading_edge_cut(panels)
-    point = on_wing & ~cut_le
+    partial = (frac > 0.0) & (frac < 1.0)
+    cut_le = partial & grid.leading_edge_cut(panels, subsonic=True)
+    cut_sup = partial & grid.leading_edge_cut(panels, subsonic=False) & ~cut_le
+    point = on_wing & ~cut_le & ~cut_sup
     toeplitz = _mirrored_toeplitz(C, n_cols) if direct else None
     for m in range(n_rows):
         if m > 0 and toeplitz is not None:
@@ -396,6 +398,8 @@ def _march(
         # The off-wing part of the box: diaphragm (ΔΦ = 0) or, behind another surface, its wake.
         off = np.where(behind[cut, None], te_psi[cut] * np.exp(-1j * omega_over_u * (xc[m] - te_x[cut]))[:, None], 0.0)
         row[cut] = f * upwash[m, cut] + (1.0 - f) * (off - s_prev[cut]) / c00
+        sup = cut_sup[m]
+        row[sup] = frac[m, sup, None] * upwash[m, sup]
         wake = t_row == WAKE
         if np.any(wake):
             lag = np.exp(-1j * omega_over_u * (xc[m] - te_x[wake]))
@@ -416,7 +420,7 @@ def _march(
 
 _TIP_RUN = 3.0
 """Chord at a column's centre [box chords] below which its trailing-edge value comes from the tip law."""
-_TIP_REFS = 4
+_TIP_REFS = 6
 """Inboard columns the tip law is fitted to."""
 
 
@@ -478,25 +482,22 @@ class _EdgeList:
 
     def _tip_value(self, n: int, t_c: float, width: float) -> np.ndarray | None:
         """Return the column mean of the tip law fitted to the nearest long columns inboard of n,
-        or None without two of them close by."""
+        or None without three of them close by."""
         refs = [c for c in range(n - 1, max(n - 3 * _TIP_REFS, 0) - 1, -1) if c in self.long_te][:_TIP_REFS]
-        if len(refs) < 2:
+        if len(refs) < 3:
             return None
         t = np.array([self.long_te[c][0] for c in refs])
         v = np.array([self.long_te[c][1] for c in refs])  # (n_ref, n_up)
-        coef = np.linalg.lstsq(np.stack([t, t * t], axis=1), v * v, rcond=None)[0]  # a, b: (2, n_up)
-        # ∫ √(a·t + b·t²) dt over the lifting part of the column, in u = √t (a smooth integrand).
+        r = np.sqrt(t)
+        coef = np.linalg.lstsq(np.stack([r, t, t * r], axis=1), v, rcond=None)[0]  # (3, n_up)
+        # Mean over the lifting part of the column: ∫ c0·t^½ + c1·t + c2·t^3⁄2 dt / width.
         hi = t_c + 0.5 * self.grid.dy
         lo = max(hi - width, 0.0)
-        u, wu = leggauss(8)
-        ua, ub = math.sqrt(lo), math.sqrt(hi)
-        uu = (0.5 * (ub - ua) * (u + 1.0) + ua)[:, None]
-        root = np.sqrt(coef[0] + coef[1] * uu * uu + 0j)  # (8, n_up)
-        integral = 0.5 * (ub - ua) * np.sum(wu[:, None] * 2.0 * uu * uu * root, axis=0)
-        # The branch that continues the nearest reference column's value.
-        near = math.sqrt(t[0]) * np.sqrt(coef[0] + coef[1] * t[0] + 0j)
-        sign = np.where((near.conj() * v[0]).real < 0.0, -1.0, 1.0)
-        return sign * integral / width
+
+        def primitive(x: float) -> np.ndarray:
+            return coef[0] * (2.0 / 3.0) * x**1.5 + coef[1] * 0.5 * x * x + coef[2] * 0.4 * x**2.5
+
+        return (primitive(hi) - primitive(lo)) / width
 
     def result(self) -> TrailingEdges:
         return TrailingEdges(

@@ -139,7 +139,8 @@ def _load_weights(model, stations, f) -> tuple[list[str], list[str], np.ndarray,
     box_xy = np.column_stack([xc.ravel(), yc.ravel()])
     names, units, weights = [], [], []
     for st in chosen:
-        for suffix, unit, wb in _station_weights(st, box_xy):
+        grid = f.solutions[0][0].grid
+        for suffix, unit, wb in _station_weights(st, box_xy, box=(grid.dx, grid.dy)):
             names.append(f"{st.name}_{suffix}")
             units.append(unit)
             weights.append(wb)
