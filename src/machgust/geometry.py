@@ -158,6 +158,15 @@ class BoxGrid:
             yc[None, :], (self.n_rows, self.n_cols)
         )
 
+    def panel_of(self, m: int, n: int, panels: Sequence[int] | None = None) -> int:
+        """Return the panel of box (m, n): the one holding its centre, else (a box cut by an edge)
+        the one of ``panels`` (all if None) holding most of its area."""
+        p = int(self.owner[m, n])
+        if p >= 0:
+            return p
+        sel = range(len(self.panels)) if panels is None else panels
+        return max(sel, key=lambda q: self.fraction[m, n, q])
+
     def panel_component(self) -> np.ndarray:
         """Return the component index of each panel, int (n_panels,)."""
         return np.array([self.components.index(p.component) for p in self.panels])
@@ -167,25 +176,45 @@ class BoxGrid:
         sel = slice(None) if panels is None else list(panels)
         return np.minimum(self.fraction[:, :, sel].sum(axis=-1), 1.0)
 
-    def leading_edge_cut(self, panels: Sequence[int] | None = None, *, subsonic: bool | None = None) -> np.ndarray:
-        """Return True for boxes that a leading edge of the given panels (all if None) passes
-        through, bool (n_rows, n_cols); ``subsonic`` True/False keeps only edges swept behind /
-        ahead of the Mach lines (β·cot Λ < 1 / ≥ 1)."""
-        sel = range(len(self.panels)) if panels is None else panels
+    def edge_cut(self, panels: Sequence[int] | None = None, *, edge: str = "leading",
+                 subsonic: bool | None = None) -> np.ndarray:
+        """Return True for boxes that a leading (or ``edge="trailing"``) edge of the given panels
+        (all if None) passes through, bool (n_rows, n_cols); ``subsonic`` True/False keeps only
+        leading edges swept behind / ahead of the Mach lines (β·cot Λ < 1 / ≥ 1)."""
+        sel = list(range(len(self.panels)) if panels is None else panels)
         if subsonic is not None:
-            sel = [i for i in sel
-                   if (abs(self.panels[i].tan_sweep) * 1.0 > self.beta) == subsonic]
+            sel = [i for i in sel if (abs(self.panels[i].tan_sweep) > self.beta) == subsonic]
         xe = self.x0 + np.arange(self.n_rows + 1) * self.dx
         ye = np.arange(self.n_cols + 1) * self.dy
         cut = np.zeros((self.n_rows, self.n_cols), bool)
         for i in sel:
             p = self.panels[i]
+            x_edge = p.x_le if edge == "leading" else p.x_te
             lo = np.maximum(ye[:-1], p.y0)
             hi = np.minimum(ye[1:], p.y1)
             ok = hi > lo
-            xa, xb = p.x_le(lo), p.x_le(hi)
+            xa, xb = x_edge(lo), x_edge(hi)
             x_min, x_max = np.minimum(xa, xb), np.maximum(xa, xb)
             cut |= ok[None, :] & (x_max[None, :] > xe[:-1, None]) & (x_min[None, :] < xe[1:, None])
+        return cut
+
+    def tip_edge_cut(self, panels: Sequence[int] | None = None) -> np.ndarray:
+        """Return True for boxes that a free streamwise tip of the given panels (all if None) passes
+        through, bool (n_rows, n_cols): a tip of non-zero chord that no other of those panels
+        continues, lying strictly inside the box's span."""
+        sel = list(range(len(self.panels)) if panels is None else panels)
+        xe = self.x0 + np.arange(self.n_rows + 1) * self.dx
+        ye = np.arange(self.n_cols + 1) * self.dy
+        cut = np.zeros((self.n_rows, self.n_cols), bool)
+        for i in sel:
+            p = self.panels[i]
+            tol = 1e-9 * max(1.0, p.y1)
+            if p.tip_chord <= 0.0 or any(q != i and abs(self.panels[q].y0 - p.y1) < tol for q in sel):
+                continue
+            cols = (ye[:-1] < p.y1 - tol * self.dy) & (ye[1:] > p.y1 + tol * self.dy)
+            x_a = float(p.x_le(np.array(p.y1)))
+            rows = (xe[1:] > x_a) & (xe[:-1] < x_a + p.tip_chord)
+            cut |= rows[:, None] & cols[None, :]
         return cut
 
     def box_types(self, panels: Sequence[int] | None = None) -> np.ndarray:
@@ -199,6 +228,10 @@ class BoxGrid:
         )
         owner_ok = self.owner >= 0
         on_wing = owner_ok & active[np.where(owner_ok, self.owner, 0)]
+        # A box that a free tip cuts is a wing box whatever side of the tip its centre is on.
+        # (Not at its corners with the leading and trailing edges: a run lies between them.)
+        corner = self.edge_cut(panels) | self.edge_cut(panels, edge="trailing")
+        on_wing |= self.tip_edge_cut(panels) & ~corner & (self.wing_fraction(panels) > 0.0)
         types = np.full((self.n_rows, self.n_cols), IDLE)
         types[on_wing] = WING
         # Wake: off-wing boxes downstream of a wing box in the same column.

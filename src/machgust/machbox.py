@@ -356,9 +356,15 @@ def _march(
     on_wing = types == WING
     behind = np.zeros(n_cols, bool)  # the column has passed a trailing edge: a wake lies ahead
     partial = (frac > 0.0) & (frac < 1.0)
-    cut_le = partial & grid.leading_edge_cut(panels, subsonic=True)
-    cut_sup = partial & grid.leading_edge_cut(panels, subsonic=False) & ~cut_le
+    cut_le = partial & grid.edge_cut(panels, subsonic=True)
+    cut_sup = partial & grid.edge_cut(panels, subsonic=False) & ~cut_le
+    # Boxes cut by a free tip: the off-wing part is diaphragm; ΔΦ is the point value on the wing part.
+    cut_tip = on_wing & partial & grid.tip_edge_cut(panels) & ~cut_le & ~cut_sup
     point = on_wing & ~cut_le & ~cut_sup
+    # Boxes cut by a trailing edge: the off-wing part is wake, ΔΦ there the edge value.
+    cut_te = partial & grid.edge_cut(panels, edge="trailing") & ~cut_le & ~cut_sup & ~cut_tip
+    cut_te_on = cut_te & on_wing
+    cut_te_off = cut_te & (types == WAKE)
     toeplitz = _mirrored_toeplitz(C, n_cols) if direct else None
     for m in range(n_rows):
         if m > 0 and toeplitz is not None:
@@ -387,23 +393,38 @@ def _march(
             # A surface starting inside a wake (a tail behind a wing) has ΔΦ ≠ 0 at its leading
             # edge: that edge enters the integration by parts with the opposite sign.
             for n in np.flatnonzero(starts & (types[m - 1] == WAKE)):
-                p = int(grid.owner[m, n])
+                p = grid.panel_of(m, int(n), panels)
                 x_l = float(grid.panels[p].x_le(np.array(yc[n])))
                 edges.add(int(n), x_l, -_edge_width(grid, p, int(n), active), p,
                           te_psi[n] * np.exp(-1j * omega_over_u * (x_l - te_x[n])))
         diaph = t_row == DIAPHRAGM
         row[diaph] = -s_prev[diaph] / c00
-        cut = cut_le[m]
+        # A supersonic leading edge has undisturbed flow ahead, unless a wake lies there.
+        cut = cut_le[m] | cut_tip[m] | (cut_sup[m] & behind)
         f = frac[m, cut, None]
         # The off-wing part of the box: diaphragm (ΔΦ = 0) or, behind another surface, its wake.
         off = np.where(behind[cut, None], te_psi[cut] * np.exp(-1j * omega_over_u * (xc[m] - te_x[cut]))[:, None], 0.0)
         row[cut] = f * upwash[m, cut] + (1.0 - f) * (off - s_prev[cut]) / c00
-        sup = cut_sup[m]
+        sup = cut_sup[m] & ~behind
         row[sup] = frac[m, sup, None] * upwash[m, sup]
         wake = t_row == WAKE
         if np.any(wake):
             lag = np.exp(-1j * omega_over_u * (xc[m] - te_x[wake]))
             row[wake] = (te_psi[wake] * lag[:, None] - s_prev[wake]) / c00
+            off = cut_te_off[m]
+            f = frac[m, off, None]
+            row[off] = f * upwash[m, off] + (1.0 - f) * row[off]
+        on = cut_te_on[m]
+        if np.any(on):
+            # The edge value ahead of time: extrapolated from this box's point value and the one ahead.
+            point_psi = c00 * upwash[m, on] + s_prev[on]
+            cols = np.flatnonzero(on)
+            x_t = np.array([grid.panels[grid.panel_of(m, int(n), panels)].x_te(np.array(yc[n])) for n in cols])
+            longer = (run_start[cols] < m)[:, None]
+            slope = np.where(longer, (point_psi - psi[m - 1, cols]) / grid.dx, 0.0)
+            target = point_psi + (x_t - xc[m])[:, None] * slope
+            f = frac[m, on, None]
+            row[on] = f * upwash[m, on] + (1.0 - f) * (target - s_prev[on]) / c00
         psi[m] = c00 * row + s_prev
         pt = point[m]
         psi[m, pt] = c00 * upwash[m, pt] + s_prev[pt]
@@ -449,7 +470,7 @@ class _EdgeList:
         grid = self.grid
         out = []
         for n in sorted(int(c) for c in cols):
-            p = int(grid.owner[last, n])
+            p = grid.panel_of(last, n, sorted(self.active))
             panel = grid.panels[p]
             x_t = float(panel.x_te(np.array(yc[n])))
             start = int(run_start[n])
@@ -458,7 +479,7 @@ class _EdgeList:
             free = not (start > 0 and self.types[start - 1, n] == WAKE)
             t_c = _tip_y(grid, p, self.active) - yc[n]
             if free and t_c > 0:
-                x_le = float(grid.panels[int(grid.owner[start, n])].x_le(np.array(yc[n])))
+                x_le = float(grid.panels[grid.panel_of(start, n, sorted(self.active))].x_le(np.array(yc[n])))
                 if x_t - x_le >= _TIP_RUN * grid.dx:
                     self.long_te[n] = (t_c, value)
                 else:
