@@ -132,6 +132,30 @@ def test_delta_wings_within_two_percent(m):
         assert setup.box_counts()["diaphragm"] > 0
 
 
+SUBSONIC_DELTAS = [(1.2, 0.24), (1.5, 0.65), (2.7, 0.81)]  # (M, m = β·cot Λ); 2.7/0.81 is the SST's wing
+
+
+@pytest.mark.parametrize("n", [24, 30, 36, 50, 70, 100])
+@pytest.mark.parametrize(("mach", "m"), SUBSONIC_DELTAS)
+def test_subsonic_leading_edge_deltas_within_one_percent_at_every_grid(mach, m, n):
+    # Exact linear theory, default convergence setting; every N (the error must not oscillate with N
+    # as the edge staircase did).
+    panel = delta(mach, m)
+    res, _ = steady([panel], mach, n)
+    assert abs(res.cl_alpha / float(theory.delta_cla(mach, panel.le_sweep_rad)) - 1.0) < 0.01
+
+
+@pytest.mark.parametrize(("mach", "m"), [*SUBSONIC_DELTAS, (2.0, 1.5)])
+def test_plain_delta_error_is_smooth_in_the_box_count(mach, m):
+    # The plain method's error at a sequence of grids: no jump larger than its own size as the
+    # leading edge moves across the lattice (the staircase made N = 36 worse than N = 24).
+    panel = delta(mach, m)
+    exact = float(theory.delta_cla(mach, panel.le_sweep_rad))
+    err = np.array([steady([panel], mach, n, "none")[0].cl_alpha / exact - 1.0 for n in (30, 36, 40, 50, 60)])
+    assert np.all(np.abs(err) < 0.01), err
+    assert np.abs(np.diff(err)).max() < 0.005, err
+
+
 def test_pointed_tip_is_valid():
     res, _ = steady([delta(2.0, 1.5)], 2.0, 20, "none")
     assert math.isfinite(res.cl_alpha) and res.cl_alpha > 0

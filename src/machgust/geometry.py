@@ -198,23 +198,70 @@ class BoxGrid:
             cut |= ok[None, :] & (x_max[None, :] > xe[:-1, None]) & (x_min[None, :] < xe[1:, None])
         return cut
 
-    def tip_edge_cut(self, panels: Sequence[int] | None = None) -> np.ndarray:
-        """Return True for boxes that a free streamwise tip of the given panels (all if None) passes
-        through, bool (n_rows, n_cols): a tip of non-zero chord that no other of those panels
-        continues, lying strictly inside the box's span."""
+    def upstream_of_all(self, x: np.ndarray, y: np.ndarray, panels: Sequence[int] | None = None) -> np.ndarray:
+        """Return True where the forward Mach cone of the point (x, y) [m] holds none of the given
+        panels (all if None), mirror images included: the flow there is undisturbed. bool, x's shape.
+
+        g(ξ, η) = ξ + β·|η − y| is convex, so its minimum over a (convex) panel lies at a vertex or
+        where an edge crosses η = y (or its mirror −y); the panel is in the cone where that minimum
+        is below x.
+        """
+        x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
+        sel = range(len(self.panels)) if panels is None else panels
+        clear = np.ones(x.shape, bool)
+        for i in sel:
+            p = self.panels[i]
+            vx = np.array([p.x0, p.x0 + p.root_chord, float(p.x_te(np.array(p.y1))), float(p.x_le(np.array(p.y1)))])
+            vy = np.array([p.y0, p.y0, p.y1, p.y1])
+            for sign in (1.0, -1.0):
+                py = sign * vy
+                g = (vx[None, :] + self.beta * np.abs(py[None, :] - y.reshape(-1, 1))).min(axis=1)
+                # edges crossing η = y: the two streamwise-slanted edges (LE and TE) between the ends
+                lo, hi = min(py[0], py[3]), max(py[0], py[3])
+                inside = (y.reshape(-1) > lo) & (y.reshape(-1) < hi)
+                yy = sign * y.reshape(-1)
+                x_le = p.x_le(yy)
+                g = np.where(inside, np.minimum(g, x_le), g)
+                clear &= ~(g.reshape(x.shape) < x - 1e-9 * max(1.0, abs(p.x0)))
+        return clear
+
+    def side_edge_cut(self, panels: Sequence[int] | None = None) -> np.ndarray:
+        """Return True for boxes that a free streamwise side edge of the given panels (all if None)
+        passes through, bool (n_rows, n_cols).
+
+        A side edge is a panel's tip or (off the plane of symmetry) its root; the free part of it
+        is where no other of those panels continues across it and no wake lies beside it (the
+        diaphragm side of a tip, or of a strip ahead of a wing); only edges strictly inside a box
+        column count (an edge on a column boundary cuts no box).
+        """
         sel = list(range(len(self.panels)) if panels is None else panels)
         xe = self.x0 + np.arange(self.n_rows + 1) * self.dx
         ye = np.arange(self.n_cols + 1) * self.dy
         cut = np.zeros((self.n_rows, self.n_cols), bool)
         for i in sel:
             p = self.panels[i]
-            tol = 1e-9 * max(1.0, p.y1)
-            if p.tip_chord <= 0.0 or any(q != i and abs(self.panels[q].y0 - p.y1) < tol for q in sel):
-                continue
-            cols = (ye[:-1] < p.y1 - tol * self.dy) & (ye[1:] > p.y1 + tol * self.dy)
-            x_a = float(p.x_le(np.array(p.y1)))
-            rows = (xe[1:] > x_a) & (xe[:-1] < x_a + p.tip_chord)
-            cut |= rows[:, None] & cols[None, :]
+            for y_e, out in ((p.y1, 1.0), (p.y0, -1.0)):
+                tol = 1e-9 * max(1.0, abs(y_e))
+                cols = (ye[:-1] < y_e - tol) & (ye[1:] > y_e + tol)
+                if y_e <= tol or not cols.any():
+                    continue
+                free = [(float(p.x_le(np.array(y_e))), float(p.x_te(np.array(y_e))))]
+                y_beyond = y_e + out * tol * 10
+                for q in sel:
+                    o = self.panels[q]
+                    if q != i and o.y0 - tol <= y_beyond <= o.y1 + tol:
+                        # Beside another panel, and beside its wake where the two shared a box
+                        # column upstream (the column's run goes on, so no wake is tracked there):
+                        # not free. A wake from a panel wholly ahead is tracked in its column.
+                        lead, trail = float(o.x_le(np.array(y_beyond))), float(o.x_te(np.array(y_beyond)))
+                        end = trail if trail <= free[0][0] + tol else math.inf
+                        free = [seg for s0, s1 in free for seg in ((s0, min(s1, lead)), (max(s0, end), s1))
+                                if seg[1] > seg[0]]
+                for s0, s1 in free:
+                    if s1 - s0 <= 1e-6 * max(1.0, abs(s0)):  # a sliver from rounded scenario input
+                        continue
+                    rows = (xe[1:] > s0) & (xe[:-1] < s1)
+                    cut |= rows[:, None] & cols[None, :]
         return cut
 
     def box_types(self, panels: Sequence[int] | None = None) -> np.ndarray:
@@ -231,7 +278,7 @@ class BoxGrid:
         # A box that a free tip cuts is a wing box whatever side of the tip its centre is on.
         # (Not at its corners with the leading and trailing edges: a run lies between them.)
         corner = self.edge_cut(panels) | self.edge_cut(panels, edge="trailing")
-        on_wing |= self.tip_edge_cut(panels) & ~corner & (self.wing_fraction(panels) > 0.0)
+        on_wing |= self.side_edge_cut(panels) & ~corner & (self.wing_fraction(panels) > 0.0)
         types = np.full((self.n_rows, self.n_cols), IDLE)
         types[on_wing] = WING
         # Wake: off-wing boxes downstream of a wing box in the same column.

@@ -356,13 +356,16 @@ def _march(
     on_wing = types == WING
     behind = np.zeros(n_cols, bool)  # the column has passed a trailing edge: a wake lies ahead
     partial = (frac > 0.0) & (frac < 1.0)
-    cut_le = partial & grid.edge_cut(panels, subsonic=True)
-    cut_sup = partial & grid.edge_cut(panels, subsonic=False) & ~cut_le
-    # Boxes cut by a free tip: the off-wing part is diaphragm; ΔΦ is the point value on the wing part.
-    cut_tip = on_wing & partial & grid.tip_edge_cut(panels) & ~cut_le & ~cut_sup
-    point = on_wing & ~cut_le & ~cut_sup
+    cut_le = partial & grid.edge_cut(panels)
+    # A supersonic leading edge with nothing upstream disturbing the flow ahead of it (not so near
+    # a crank behind a subsonic edge, nor behind another surface): the off-wing part carries nothing.
+    cut_free = cut_le & ~grid.edge_cut(panels, subsonic=True) & _undisturbed_ahead(grid, panels)
+    cut_le &= ~cut_free
+    # Boxes cut by a free side edge: the off-wing part is diaphragm; ΔΦ the point value on the wing part.
+    cut_tip = on_wing & partial & grid.side_edge_cut(panels) & ~cut_le & ~cut_free
+    point = on_wing & ~cut_le & ~cut_free
     # Boxes cut by a trailing edge: the off-wing part is wake, ΔΦ there the edge value.
-    cut_te = partial & grid.edge_cut(panels, edge="trailing") & ~cut_le & ~cut_sup & ~cut_tip
+    cut_te = partial & grid.edge_cut(panels, edge="trailing") & ~cut_le & ~cut_free & ~cut_tip
     cut_te_on = cut_te & on_wing
     cut_te_off = cut_te & (types == WAKE)
     toeplitz = _mirrored_toeplitz(C, n_cols) if direct else None
@@ -400,12 +403,12 @@ def _march(
         diaph = t_row == DIAPHRAGM
         row[diaph] = -s_prev[diaph] / c00
         # A supersonic leading edge has undisturbed flow ahead, unless a wake lies there.
-        cut = cut_le[m] | cut_tip[m] | (cut_sup[m] & behind)
+        cut = cut_le[m] | cut_tip[m] | (cut_free[m] & behind)
         f = frac[m, cut, None]
         # The off-wing part of the box: diaphragm (ΔΦ = 0) or, behind another surface, its wake.
         off = np.where(behind[cut, None], te_psi[cut] * np.exp(-1j * omega_over_u * (xc[m] - te_x[cut]))[:, None], 0.0)
         row[cut] = f * upwash[m, cut] + (1.0 - f) * (off - s_prev[cut]) / c00
-        sup = cut_sup[m] & ~behind
+        sup = cut_free[m] & ~behind
         row[sup] = frac[m, sup, None] * upwash[m, sup]
         wake = t_row == WAKE
         if np.any(wake):
@@ -528,6 +531,19 @@ class _EdgeList:
             np.array(self.panel, int),
             np.array(self.value, complex).reshape(len(self.col), self.n_up),
         )
+
+
+def _undisturbed_ahead(grid: BoxGrid, panels: list[int] | None) -> np.ndarray:
+    """Return True for boxes whose front corner on the outboard side (inboard for a leading edge
+    swept forward) sees no panel in its forward Mach cone, bool (n_rows, n_cols)."""
+    x_front = grid.x0 + np.arange(grid.n_rows)[:, None] * grid.dx + np.zeros((1, grid.n_cols))
+    y_out = (np.arange(grid.n_cols)[None, :] + 1.0) * grid.dy + np.zeros((grid.n_rows, 1))
+    clear = grid.upstream_of_all(x_front, y_out, panels)
+    forward = [i for i in (range(len(grid.panels)) if panels is None else panels) if grid.panels[i].tan_sweep < 0]
+    if forward:
+        y_in = y_out - grid.dy
+        clear &= grid.upstream_of_all(x_front, y_in, panels)
+    return clear
 
 
 def _tip_y(grid: BoxGrid, p: int, active: set[int]) -> float:
