@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -141,6 +141,8 @@ class BoxGrid:
     components: tuple[str, ...]
     fraction: np.ndarray
     owner: np.ndarray
+    cache: dict = field(default_factory=dict, compare=False, repr=False)
+    """Per-grid tables that depend only on the grid and a panel selection (box types, edge boxes)."""
 
     @property
     def n_boxes(self) -> int:

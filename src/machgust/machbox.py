@@ -290,15 +290,15 @@ def solve(
         raise InputError("upwash: contains NaN or inf")
     if not (math.isfinite(k) and k >= 0.0):
         raise InputError(f"k: {k} is not a finite reduced frequency ≥ 0")
-    types = grid.box_types(panels)
-    frac = grid.wing_fraction(panels)
+    eb = _edge_boxes(grid, panels)
+    types, frac = eb.types, eb.frac
     n_span = min(2 * grid.n_cols, grid.n_rows)
     omega_over_u = k / b_ref_m
     kbar = omega_over_u * grid.dx / grid.beta**2
     C = influence_coefficients(grid.n_rows, n_span, kbar, grid.mach) if coefficients is None else coefficients
     if method not in ("dct", "direct"):
         raise InputError(f"method: {method!r} is not one of 'dct', 'direct'")
-    psi, strength, edges = _march(grid, C, upwash, types, frac, omega_over_u, panels, method == "direct")
+    psi, strength, edges = _march(grid, C, upwash, eb, omega_over_u, panels, method == "direct")
     scale = -2.0 * grid.dx / grid.beta
     area = frac * grid.box_area
     edges = TrailingEdges(edges.col, edges.x, edges.width, edges.panel, scale * edges.dphi)
@@ -309,8 +309,7 @@ def _march(
     grid: BoxGrid,
     C: np.ndarray,
     upwash: np.ndarray,
-    types: np.ndarray,
-    frac: np.ndarray,
+    eb: _EdgeBoxes,
     omega_over_u: float,
     panels: list[int] | None,
     direct: bool = False,
@@ -331,6 +330,7 @@ def _march(
       subsonic edge, ∝ t at a supersonic one), fitted to the columns inboard and averaged over
       the column.
     """
+    types, frac, on_wing = eb.types, eb.frac, eb.types == WING
     n_rows, n_cols = types.shape
     n_up = upwash.shape[2]
     n_span = C.shape[1]
@@ -353,21 +353,9 @@ def _march(
     run_start = np.full(n_cols, -1)
     edges = _EdgeList(grid, types, active, n_up)
     buf = np.zeros((n_fft, n_up), complex)
-    on_wing = types == WING
+    cut_le, cut_free, cut_tip, point, cut_te_on, cut_te_off = (
+        eb.cut_le, eb.cut_free, eb.cut_tip, eb.point, eb.cut_te_on, eb.cut_te_off)
     behind = np.zeros(n_cols, bool)  # the column has passed a trailing edge: a wake lies ahead
-    partial = (frac > 0.0) & (frac < 1.0)
-    cut_le = partial & grid.edge_cut(panels)
-    # A supersonic leading edge with nothing upstream disturbing the flow ahead of it (not so near
-    # a crank behind a subsonic edge, nor behind another surface): the off-wing part carries nothing.
-    cut_free = cut_le & ~grid.edge_cut(panels, subsonic=True) & _undisturbed_ahead(grid, panels)
-    cut_le &= ~cut_free
-    # Boxes cut by a free side edge: the off-wing part is diaphragm; ΔΦ the point value on the wing part.
-    cut_tip = on_wing & partial & grid.side_edge_cut(panels) & ~cut_le & ~cut_free
-    point = on_wing & ~cut_le & ~cut_free
-    # Boxes cut by a trailing edge: the off-wing part is wake, ΔΦ there the edge value.
-    cut_te = partial & grid.edge_cut(panels, edge="trailing") & ~cut_le & ~cut_free & ~cut_tip
-    cut_te_on = cut_te & on_wing
-    cut_te_off = cut_te & (types == WAKE)
     toeplitz = _mirrored_toeplitz(C, n_cols) if direct else None
     for m in range(n_rows):
         if m > 0 and toeplitz is not None:
@@ -557,6 +545,46 @@ def _tip_y(grid: BoxGrid, p: int, active: set[int]) -> float:
             if q != p and abs(other.y0 - hi) < 1e-9 * max(1.0, hi) and other.y1 > hi:
                 hi, changed = other.y1, True
     return hi
+
+
+@dataclass(frozen=True)
+class _EdgeBoxes:
+    """Box types, wing fractions and the edge boxes of a grid and panel selection (see :func:`_march`)."""
+
+    types: np.ndarray
+    frac: np.ndarray
+    cut_le: np.ndarray
+    cut_free: np.ndarray
+    cut_tip: np.ndarray
+    point: np.ndarray
+    cut_te_on: np.ndarray
+    cut_te_off: np.ndarray
+
+
+def _edge_boxes(grid: BoxGrid, panels: list[int] | None) -> _EdgeBoxes:
+    """Return the :class:`_EdgeBoxes` of a grid and panel selection (computed once per grid)."""
+    key = ("edge_boxes", None if panels is None else tuple(panels))
+    if key in grid.cache:
+        return grid.cache[key]
+    types = grid.box_types(panels)
+    frac = grid.wing_fraction(panels)
+    on_wing = types == WING
+    partial = (frac > 0.0) & (frac < 1.0)
+    cut_le = partial & grid.edge_cut(panels)
+    # A supersonic leading edge with nothing upstream disturbing the flow ahead of it (not so near
+    # a crank behind a subsonic edge, nor behind another surface): the off-wing part carries nothing.
+    cut_free = cut_le & ~grid.edge_cut(panels, subsonic=True) & _undisturbed_ahead(grid, panels)
+    cut_le &= ~cut_free
+    # Boxes cut by a free side edge: the off-wing part is diaphragm; ΔΦ the point value on the wing part.
+    cut_tip = on_wing & partial & grid.side_edge_cut(panels) & ~cut_le & ~cut_free
+    point = on_wing & ~cut_le & ~cut_free
+    # Boxes cut by a trailing edge: the off-wing part is wake, ΔΦ there the edge value.
+    cut_te = partial & grid.edge_cut(panels, edge="trailing") & ~cut_le & ~cut_free & ~cut_tip
+    eb = _EdgeBoxes(types, frac, cut_le, cut_free, cut_tip, point, cut_te & on_wing, cut_te & (types == WAKE))
+    for a in (types, frac, cut_le, cut_free, cut_tip, point, eb.cut_te_on, eb.cut_te_off):
+        a.setflags(write=False)
+    grid.cache[key] = eb
+    return eb
 
 
 def _mirrored_toeplitz(C: np.ndarray, n_cols: int) -> np.ndarray:
