@@ -169,6 +169,14 @@ class BoxGrid:
         sel = range(len(self.panels)) if panels is None else panels
         return max(sel, key=lambda q: self.fraction[m, n, q])
 
+    def panel_share(self, chosen: Sequence[bool]) -> np.ndarray:
+        """Return the share of each box's lifting area on the ``chosen`` panels (one flag per panel),
+        float (n_rows, n_cols) (0 for boxes without lifting area)."""
+        comp = np.asarray(chosen, bool)
+        total = self.fraction.sum(axis=-1)
+        own = self.fraction[:, :, comp].sum(axis=-1)
+        return np.where(total > 0.0, own / np.where(total > 0.0, total, 1.0), 0.0)
+
     def panel_component(self) -> np.ndarray:
         """Return the component index of each panel, int (n_panels,)."""
         return np.array([self.components.index(p.component) for p in self.panels])

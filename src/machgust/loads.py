@@ -69,21 +69,22 @@ def default_pilot_x_m(model) -> float:
     return float(x.min() + 0.08 * (x.max() - x.min()))
 
 
-def _station_weights(station, points: np.ndarray, components=None,
-                     box: tuple[float, float] | None = None) -> list[tuple[str, str, np.ndarray]]:
+def _station_weights(station, points: np.ndarray, components=None, box: tuple[float, float] | None = None,
+                     share: np.ndarray | None = None) -> list[tuple[str, str, np.ndarray]]:
     """Return (suffix, unit, weight per point) of shear, bending (and torque) at ``station``.
 
     With ``box`` = (dx, dy) [m] the points are centres of boxes of that size, and a box that the cut
     passes through counts with the part of it on the summed side, its arms taken at that part's
-    centroid (so that loads do not jump as the cut moves across the box lattice).
+    centroid, and with ``share`` (n,) the part of its lifting area on the station's component (so
+    that loads do not jump as the cut or a panel boundary moves across the box lattice).
     """
     free = station.free_side(points, components).astype(float) * station.symmetry_factor
     arms = station.lever_arms(points)
     if box is not None:
         pts = np.asarray(points, float).reshape(-1, 2)
-        on_comp = True
+        on_comp: np.ndarray | bool = True
         if station.component not in FUSELAGE_COMPONENTS:
-            on_comp = beam.components_at(pts, station.surfaces) == station.component
+            on_comp = share if share is not None else beam.components_at(pts, station.surfaces) == station.component
         frac, centroid = _half_plane_part(pts, box, station.point, station.axis)
         free = frac * on_comp * station.symmetry_factor
         arms = station.lever_arms(centroid)
@@ -91,6 +92,15 @@ def _station_weights(station, points: np.ndarray, components=None,
     if station.component not in FUSELAGE_COMPONENTS:
         out.append(("torque_Nm", "N*m", -free * arms[:, 1]))
     return out
+
+
+def station_share(station, grid) -> np.ndarray:
+    """Return the share of each box's lifting area on the station's component, float (n_rows, n_cols)
+    (the components as the structure names them: a fuselage strip is the fuselage)."""
+    comps = [s.component for s in station.surfaces]
+    if len(comps) != len(grid.panels):
+        comps = [p.component for p in grid.panels]
+    return grid.panel_share([c == station.component for c in comps])
 
 
 def _half_plane_part(centres: np.ndarray, box: tuple[float, float], point: np.ndarray,
@@ -163,7 +173,8 @@ def build_outputs(model, gaf, *, pilot_x_m: float | None = None, stations: Seque
         lifting |= (sol.area > 0.0).ravel()
     box_w = []
     for st in chosen:
-        on_wing = _station_weights(st, box_xy[lifting], box=(sol0.grid.dx, sol0.grid.dy))
+        on_wing = _station_weights(st, box_xy[lifting], box=(sol0.grid.dx, sol0.grid.dy),
+                                   share=station_share(st, sol0.grid).ravel()[lifting])
         for (suffix, unit, wn), (_, _, wb) in zip(_station_weights(st, model.node_xy, model.node_component),
                                                   on_wing, strict=True):
             names.append(f"{st.name}_{suffix}")

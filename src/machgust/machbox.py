@@ -569,7 +569,11 @@ def _edge_boxes(grid: BoxGrid, panels: list[int] | None) -> _EdgeBoxes:
     types = grid.box_types(panels)
     frac = grid.wing_fraction(panels)
     on_wing = types == WING
-    partial = (frac > 0.0) & (frac < 1.0)
+    # Edge boxes of one panel only: where two panels share a box (a strip beside a wing, a crank)
+    # the box keeps its plain treatment.
+    sel = list(range(len(grid.panels))) if panels is None else list(panels)
+    single = (grid.fraction[:, :, sel] > 0.0).sum(axis=-1) == 1
+    partial = (frac > 0.0) & (frac < 1.0) & single
     cut_le = partial & grid.edge_cut(panels)
     # A supersonic leading edge with nothing upstream disturbing the flow ahead of it (not so near
     # a crank behind a subsonic edge, nor behind another surface): the off-wing part carries nothing.

@@ -32,7 +32,7 @@ from .discrete import DiscreteModel
 from .errors import InputError, ModelError
 from .frequency import G0_MPS2
 from .gaf import modal_shapes
-from .loads import _station_weights, default_pilot_x_m
+from .loads import _station_weights, default_pilot_x_m, station_share
 
 
 @dataclass(frozen=True)
@@ -140,7 +140,8 @@ def _load_weights(model, stations, f) -> tuple[list[str], list[str], np.ndarray,
     names, units, weights = [], [], []
     for st in chosen:
         grid = f.solutions[0][0].grid
-        for suffix, unit, wb in _station_weights(st, box_xy, box=(grid.dx, grid.dy)):
+        for suffix, unit, wb in _station_weights(st, box_xy, box=(grid.dx, grid.dy),
+                                                 share=station_share(st, grid).ravel()):
             names.append(f"{st.name}_{suffix}")
             units.append(unit)
             weights.append(wb)
