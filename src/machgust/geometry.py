@@ -235,14 +235,15 @@ class BoxGrid:
                 clear &= ~(g.reshape(x.shape) < x - 1e-9 * max(1.0, abs(p.x0)))
         return clear
 
-    def side_edge_cut(self, panels: Sequence[int] | None = None) -> np.ndarray:
+    def side_edge_cut(self, panels: Sequence[int] | None = None, *, free_only: bool = True) -> np.ndarray:
         """Return True for boxes that a free streamwise side edge of the given panels (all if None)
         passes through, bool (n_rows, n_cols).
 
         A side edge is a panel's tip or (off the plane of symmetry) its root; the free part of it
         is where no other of those panels continues across it and no wake lies beside it (the
         diaphragm side of a tip, or of a strip ahead of a wing); only edges strictly inside a box
-        column count (an edge on a column boundary cuts no box).
+        column count (an edge on a column boundary cuts no box). ``free_only=False``: every side
+        edge, free or not (a strip beside a wing and its wake).
         """
         sel = list(range(len(self.panels)) if panels is None else panels)
         xe = self.x0 + np.arange(self.n_rows + 1) * self.dx
@@ -257,7 +258,7 @@ class BoxGrid:
                     continue
                 free = [(float(p.x_le(np.array(y_e))), float(p.x_te(np.array(y_e))))]
                 y_beyond = y_e + out * tol * 10
-                for q in sel:
+                for q in sel if free_only else ():
                     o = self.panels[q]
                     if q != i and o.y0 - tol <= y_beyond <= o.y1 + tol:
                         # Beside another panel, and beside its wake where the two shared a box
@@ -285,10 +286,12 @@ class BoxGrid:
         )
         owner_ok = self.owner >= 0
         on_wing = owner_ok & active[np.where(owner_ok, self.owner, 0)]
-        # A box that a free tip cuts is a wing box whatever side of the tip its centre is on.
+        # A box that a side edge cuts is a wing box whatever side of the edge its centre is on.
         # (Not at its corners with the leading and trailing edges: a run lies between them.)
         corner = self.edge_cut(panels) | self.edge_cut(panels, edge="trailing")
-        on_wing |= self.side_edge_cut(panels) & ~corner & (self.wing_fraction(panels) > 0.0)
+        free = self.side_edge_cut(panels)
+        shared = self.side_edge_cut(panels, free_only=False) & ~free  # a strip beside a wing: the run goes on
+        on_wing |= ((free & ~corner) | shared) & (self.wing_fraction(panels) > 0.0)
         types = np.full((self.n_rows, self.n_cols), IDLE)
         types[on_wing] = WING
         # Wake: off-wing boxes downstream of a wing box in the same column.

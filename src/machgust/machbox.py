@@ -183,38 +183,44 @@ class MachBoxSolution:
         """Return each box's share of ∬ ΔCp dA [m²] (one half), complex (n_rows, n_cols, n_up).
 
         Box-wise integration by parts (seed eq. 12's {ΔΦ} term): over the lifting part of a box,
-        ∬ ΔCp dA = 2[(iω/U) ΔΦ/U·A + w·(ΔΦ/U|back − ΔΦ/U|front)], with ΔΦ on a box edge the mean of
-        the two neighbouring centres, the edge values of :attr:`edges` at leading and trailing
-        edges, and w the lifting width of the box's chordwise run (its trailing-edge width). Summed
-        over a column the edge terms telescope, so the boxes add up exactly to :meth:`integrate`
-        with φ = 1. For load summation.
+        ∬ ΔCp dA = 2[(iω/U) ΔΦ/U·A + Σ w·(ΔΦ/U|back − ΔΦ/U|front)], with ΔΦ on a box edge the mean of
+        the two neighbouring centres. Each trailing edge of :attr:`edges` telescopes with its width
+        w over its own run of boxes in the column: from the leading edge of the same panel in that
+        column (its value in front) or else from the start of the column's run, to the edge (its
+        value behind). Summed over a column the terms telescope, so the boxes add up exactly to
+        :meth:`integrate` with φ = 1. For load summation.
         """
         wing = self.types == WING
         n_rows = wing.shape[0]
         phi = self.dphi
-        front = np.zeros_like(phi)
-        back = np.zeros_like(phi)
-        mid = 0.5 * (phi[1:] + phi[:-1])
+        mid = np.zeros((n_rows + 1,) + phi.shape[1:], phi.dtype)  # ΔΦ on the box edges (rows ± ½)
         both = wing[1:] & wing[:-1]
-        front[1:][both] = mid[both]
-        back[:-1][both] = mid[both]
+        mid[1:-1][both] = (0.5 * (phi[1:] + phi[:-1]))[both]
         e = self.edges
         xc = self.grid.x0 + (np.arange(n_rows) + 0.5) * self.grid.dx
-        width = np.zeros(wing.shape)  # the run's trailing-edge width, so that columns telescope
-        for col, x, w_edge, value in zip(e.col, e.x, e.width, e.dphi, strict=True):
+        out = 1j * self.omega_over_u * phi * self.area[..., None]
+        for i in np.flatnonzero(e.width > 0):
+            col, x, w_edge, p = int(e.col[i]), float(e.x[i]), float(e.width[i]), int(e.panel[i])
             rows = np.flatnonzero(wing[:, col])
-            if w_edge > 0:  # trailing edge: the last wing box ahead of x ends the run
-                m = rows[xc[rows] < x].max()
-                back[m, col] = value
-                start = m
-                while start > 0 and wing[start - 1, col]:
-                    start -= 1
-                width[start : m + 1, col] = w_edge
-            else:  # leading edge inside a wake: the first wing box behind x
-                m = rows[xc[rows] > x].min()
-                front[m, col] = value
-        lift = 1j * self.omega_over_u * phi * self.area[..., None]
-        return 2.0 * (lift + width[..., None] * (back - front))
+            ahead = rows[xc[rows] < x]
+            if ahead.size == 0:  # a column with lifting area but no wing box: the box with most area
+                m = int(np.argmax(self.area[:, col]))
+                out[m, col] += w_edge * e.dphi[i]
+                continue
+            m = int(ahead.max())
+            start, front = m, np.zeros_like(e.dphi[i])
+            while start > 0 and wing[start - 1, col]:
+                start -= 1
+            lead = np.flatnonzero((e.col == col) & (e.panel == p) & (e.width < 0) & (e.x < x))
+            if lead.size:
+                j = lead[np.argmax(e.x[lead])]
+                after = rows[(xc[rows] > e.x[j]) & (rows <= m)]
+                if after.size:
+                    start, front = int(after.min()), e.dphi[j]
+            edges = mid[start : m + 2, col].copy()
+            edges[0], edges[-1] = front, e.dphi[i]
+            out[start : m + 1, col] += w_edge * (edges[1:] - edges[:-1])
+        return 2.0 * out
 
     def integrate_panels(self, phi: np.ndarray, dphi_dx: np.ndarray, phi_edge: np.ndarray,
                          panels: list[int]) -> np.ndarray:
@@ -356,6 +362,8 @@ def _march(
     cut_le, cut_free, cut_tip, point, cut_te_on, cut_te_off = (
         eb.cut_le, eb.cut_free, eb.cut_tip, eb.point, eb.cut_te_on, eb.cut_te_off)
     behind = np.zeros(n_cols, bool)  # the column has passed a trailing edge: a wake lies ahead
+    mix_psi = np.zeros((n_cols, n_up), complex)  # ΔΦ of a wake beside a run that goes on, at its edge
+    mix_x = np.full(n_cols, np.nan)
     toeplitz = _mirrored_toeplitz(C, n_cols) if direct else None
     for m in range(n_rows):
         if m > 0 and toeplitz is not None:
@@ -416,9 +424,23 @@ def _march(
             target = point_psi + (x_t - xc[m])[:, None] * slope
             f = frac[m, on, None]
             row[on] = f * upwash[m, on] + (1.0 - f) * (target - s_prev[on]) / c00
+        # Beside a run that goes on, the part of a box off its panels is another panel's wake.
+        mixed = point[m] & (frac[m] < 1.0) & np.isfinite(mix_x)
+        if np.any(mixed):
+            f = frac[m, mixed, None]
+            lag = np.exp(-1j * omega_over_u * (xc[m] - mix_x[mixed]))[:, None]
+            row[mixed] = f * upwash[m, mixed] + (1.0 - f) * (mix_psi[mixed] * lag - s_prev[mixed]) / c00
         psi[m] = c00 * row + s_prev
         pt = point[m]
         psi[m, pt] = c00 * upwash[m, pt] + s_prev[pt]
+        for n, q, width, x_t in eb.inner_te.get(m, ()):
+            value = psi[m, n] + (x_t - xc[m]) * (psi[m, n] - psi[m - 1, n]) / grid.dx
+            edges.add(n, x_t, width, q, value)
+            mix_psi[n], mix_x[n] = value, x_t
+        for n, q, width, x_l in eb.inner_le.get(m, ()):
+            # A panel starting inside the column's run: in front of it ΔΦ is that wake's, or 0.
+            value = mix_psi[n] * np.exp(-1j * omega_over_u * (x_l - mix_x[n])) if np.isfinite(mix_x[n]) else 0.0
+            edges.add(n, x_l, -width, q, np.broadcast_to(value, (n_up,)))
         strength[m] = row
         buf[:n_cols] = row
         wf[:, m, :] = sfft.dct(buf, type=2, axis=0)
@@ -559,6 +581,8 @@ class _EdgeBoxes:
     point: np.ndarray
     cut_te_on: np.ndarray
     cut_te_off: np.ndarray
+    inner_te: dict
+    inner_le: dict
 
 
 def _edge_boxes(grid: BoxGrid, panels: list[int] | None) -> _EdgeBoxes:
@@ -584,7 +608,9 @@ def _edge_boxes(grid: BoxGrid, panels: list[int] | None) -> _EdgeBoxes:
     point = on_wing & ~cut_le & ~cut_free
     # Boxes cut by a trailing edge: the off-wing part is wake, ΔΦ there the edge value.
     cut_te = partial & grid.edge_cut(panels, edge="trailing") & ~cut_le & ~cut_free & ~cut_tip
-    eb = _EdgeBoxes(types, frac, cut_le, cut_free, cut_tip, point, cut_te & on_wing, cut_te & (types == WAKE))
+    active = set(range(len(grid.panels))) if panels is None else set(panels)
+    eb = _EdgeBoxes(types, frac, cut_le, cut_free, cut_tip, point, cut_te & on_wing, cut_te & (types == WAKE),
+                    _inner_edges(grid, active, on_wing, "trailing"), _inner_edges(grid, active, on_wing, "leading"))
     for a in (types, frac, cut_le, cut_free, cut_tip, point, eb.cut_te_on, eb.cut_te_off):
         a.setflags(write=False)
     grid.cache[key] = eb
@@ -621,14 +647,39 @@ def _edge_width(grid: BoxGrid, p: int, n: int, active: set[int]) -> float:
     """Return the spanwise width [m] of panel p's trailing edge in column n (tips may cut it)."""
     y0, y1 = n * grid.dy, (n + 1) * grid.dy
     panel = grid.panels[p]
-    hi = panel.y1
+    hi, lo = panel.y1, panel.y0
     for q in active:
         other = grid.panels[q]
-        if q != p and abs(other.y0 - hi) < 1e-9 * max(1.0, hi) and other.y1 > hi:
+        if q != p and abs(other.y0 - hi) < 1e-9 * max(1.0, hi) and other.y1 > hi and _same_te(panel, other, hi):
             hi = other.y1  # a cranked continuation: the edge goes on
-    lo = panel.y0
     for q in active:
         other = grid.panels[q]
-        if q != p and abs(other.y1 - lo) < 1e-9 * max(1.0, lo) and other.y0 < lo:
+        if q != p and abs(other.y1 - lo) < 1e-9 * max(1.0, lo) and other.y0 < lo and _same_te(panel, other, lo):
             lo = other.y0
     return max(0.0, min(y1, hi) - max(y0, lo))
+
+
+def _same_te(a, b, y: float) -> bool:
+    """Return True when panels a and b have the same trailing-edge x at their shared side y."""
+    xa, xb = float(a.x_te(np.array(y))), float(b.x_te(np.array(y)))
+    return abs(xa - xb) <= 1e-6 * max(1.0, abs(xa))
+
+
+def _inner_edges(grid: BoxGrid, active: set[int], on_wing: np.ndarray, edge: str) -> dict:
+    """Return {row: [(col, panel, width [m], edge x [m])]} for the trailing (or leading) edges of
+    panels that end (or start) inside a box column whose run of wing boxes goes on across them (a
+    strip beside a wing, a wing ending beside it), in the row whose box holds the edge."""
+    out: dict = {}
+    xe = grid.x0 + np.arange(grid.n_rows + 1) * grid.dx
+    for q in sorted(active):
+        panel = grid.panels[q]
+        for n in range(grid.n_cols):
+            lo, hi = max(n * grid.dy, panel.y0), min((n + 1) * grid.dy, panel.y1)
+            if hi - lo <= 1e-9 * grid.dy:
+                continue
+            y_mid = 0.5 * (lo + hi)
+            x_e = float((panel.x_te if edge == "trailing" else panel.x_le)(np.array(y_mid)))
+            m = int(np.searchsorted(xe, x_e) - 1)
+            if 0 < m < grid.n_rows - 1 and on_wing[m - 1, n] and on_wing[m, n] and on_wing[m + 1, n]:
+                out.setdefault(m, []).append((n, q, hi - lo, x_e))
+    return out
