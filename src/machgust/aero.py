@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InputError
-from .geometry import DIAPHRAGM, WAKE, WING, BoxGrid, build_grid
-from .machbox import MachBoxSolution, influence_coefficients, solve
+from .geometry import DIAPHRAGM, WAKE, WING, BoxGrid, build_grid, memory_estimate_bytes
+from .machbox import MachBoxSolution, influence_coefficients, solve_many
 
 Upwash = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
 """(x [m], y [m], ω/U [1/m]) → normalwash w/U, complex (..., n_up), at the given points."""
@@ -158,21 +158,28 @@ def _integrate_grid(setup, grid, ks, upwash, shapes, keep, progress):
     by_panel = np.zeros((ks.size, n_p, n_h, n_up), complex)
     kept = []
     n_span = min(2 * grid.n_cols, grid.n_rows)
-    for ik, kk in enumerate(ks):
-        kbar = float(kk) / setup.b_ref_m * grid.dx / grid.beta**2
-        coeffs = influence_coefficients(grid.n_rows, n_span, kbar, grid.mach)
-        parts = []
-        for group in setup.groups:
-            sol = solve(grid, w_at[ik], float(kk), setup.b_ref_m, panels=list(group), coefficients=coeffs)
-            edge_sh = np.asarray(shapes(sol.edges.x, (sol.edges.col + 0.5) * grid.dy))
-            by_panel[ik, list(group)] = sol.integrate_panels(sh[0], sh[1], edge_sh[0], list(group))
-            parts.append(sol)
-        total[ik] = by_panel[ik].sum(axis=0)
-        if keep:
-            kept.append(tuple(parts))
-        if progress is not None:
-            progress(1)
+    chunk = max(1, int(_MARCH_BYTES // max(memory_estimate_bytes(grid.n_rows, grid.n_cols, n_up), 1)))
+    for k0 in range(0, ks.size, chunk):
+        block = range(k0, min(ks.size, k0 + chunk))
+        coeffs = [influence_coefficients(grid.n_rows, n_span, float(ks[ik]) / setup.b_ref_m * grid.dx / grid.beta**2,
+                                         grid.mach) for ik in block]
+        parts = [solve_many(grid, [w_at[ik] for ik in block], [float(ks[ik]) for ik in block], setup.b_ref_m,
+                            panels=list(group), coefficients=coeffs) for group in setup.groups]
+        for j, ik in enumerate(block):
+            for group, sols in zip(setup.groups, parts, strict=True):
+                sol = sols[j]
+                edge_sh = np.asarray(shapes(sol.edges.x, (sol.edges.col + 0.5) * grid.dy))
+                by_panel[ik, list(group)] = sol.integrate_panels(sh[0], sh[1], edge_sh[0], list(group))
+            total[ik] = by_panel[ik].sum(axis=0)
+            if keep:
+                kept.append(tuple(sols[j] for sols in parts))
+            if progress is not None:
+                progress(1)
     return total, by_panel, tuple(kept) if keep else None
+
+
+_MARCH_BYTES = 512 * 2**20
+"""Working memory [bytes] one march over several reduced frequencies may take (they go in chunks)."""
 
 
 def rigid_upwash(x_ref_m: float, c_ref_m: float) -> Upwash:

@@ -19,6 +19,7 @@ earlier row with its coefficient row is done in Fourier space, so a row costs O(
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -286,29 +287,63 @@ def solve(
     method : "dct" (spanwise convolution by transforms, the default) or "direct" (plain sums over
         every sending box: the reference the fast path is tested and benchmarked against).
     """
-    upwash = np.asarray(upwash)
-    if upwash.ndim == 2:
-        upwash = upwash[..., None]
-    shape = (grid.n_rows, grid.n_cols)
-    if upwash.shape[:2] != shape:
-        raise InputError(f"upwash: shape {upwash.shape} does not match the box grid {shape}")
-    if not np.all(np.isfinite(upwash)):
-        raise InputError("upwash: contains NaN or inf")
-    if not (math.isfinite(k) and k >= 0.0):
-        raise InputError(f"k: {k} is not a finite reduced frequency ≥ 0")
-    eb = _edge_boxes(grid, panels)
-    types, frac = eb.types, eb.frac
-    n_span = min(2 * grid.n_cols, grid.n_rows)
-    omega_over_u = k / b_ref_m
-    kbar = omega_over_u * grid.dx / grid.beta**2
-    C = influence_coefficients(grid.n_rows, n_span, kbar, grid.mach) if coefficients is None else coefficients
+    return solve_many(grid, [upwash], [k], b_ref_m, panels=panels,
+                      coefficients=None if coefficients is None else [coefficients], method=method)[0]
+
+
+def solve_many(
+    grid: BoxGrid,
+    upwash: Sequence[np.ndarray],
+    ks: Sequence[float],
+    b_ref_m: float,
+    *,
+    panels: list[int] | None = None,
+    coefficients: Sequence[np.ndarray] | None = None,
+    method: str = "dct",
+) -> list[MachBoxSolution]:
+    """Return :func:`solve` at several reduced frequencies ``ks`` at once (one march of the grid for
+    all of them: the same solutions, for a fraction of the per-row cost).
+
+    ``upwash`` holds one complex (n_rows, n_cols, n_up) array per k, the same n_up for all;
+    ``coefficients`` optionally one :func:`influence_coefficients` array per k.
+    """
     if method not in ("dct", "direct"):
         raise InputError(f"method: {method!r} is not one of 'dct', 'direct'")
-    psi, strength, edges = _march(grid, C, upwash, eb, omega_over_u, panels, method == "direct")
+    ks = [float(k) for k in ks]
+    shape = (grid.n_rows, grid.n_cols)
+    cols = []
+    for w in upwash:
+        w = np.asarray(w)
+        if w.ndim == 2:
+            w = w[..., None]
+        if w.shape[:2] != shape:
+            raise InputError(f"upwash: shape {w.shape} does not match the box grid {shape}")
+        if not np.all(np.isfinite(w)):
+            raise InputError("upwash: contains NaN or inf")
+        cols.append(w)
+    if len(cols) != len(ks) or len({c.shape[2] for c in cols}) != 1:
+        raise InputError("upwash: expected one array per k, each with the same number of columns")
+    for k in ks:
+        if not (math.isfinite(k) and k >= 0.0):
+            raise InputError(f"k: {k} is not a finite reduced frequency ≥ 0")
+    eb = _edge_boxes(grid, panels)
+    n_span = min(2 * grid.n_cols, grid.n_rows)
+    wu = np.array(ks) / b_ref_m
+    if coefficients is None:
+        coefficients = [influence_coefficients(grid.n_rows, n_span, w * grid.dx / grid.beta**2, grid.mach) for w in wu]
+    C = np.stack([np.asarray(c) for c in coefficients])
+    n_up = cols[0].shape[2]
+    psi, strength, edges = _march(grid, C, np.concatenate(cols, axis=2), eb, np.repeat(wu, n_up), panels,
+                                  method == "direct")
     scale = -2.0 * grid.dx / grid.beta
-    area = frac * grid.box_area
-    edges = TrailingEdges(edges.col, edges.x, edges.width, edges.panel, scale * edges.dphi)
-    return MachBoxSolution(grid, k, omega_over_u, scale * psi, strength, types, area, edges)
+    area = eb.frac * grid.box_area
+    out = []
+    for i, k in enumerate(ks):
+        sl = slice(i * n_up, (i + 1) * n_up)
+        te = TrailingEdges(edges.col, edges.x, edges.width, edges.panel, scale * edges.dphi[:, sl])
+        out.append(MachBoxSolution(grid, k, float(wu[i]), scale * psi[..., sl], strength[..., sl], eb.types,
+                                   area, te))
+    return out
 
 
 def _march(
@@ -316,11 +351,15 @@ def _march(
     C: np.ndarray,
     upwash: np.ndarray,
     eb: _EdgeBoxes,
-    omega_over_u: float,
+    wu: np.ndarray,
     panels: list[int] | None,
     direct: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, TrailingEdges]:
     """March ψ = Σ C·s row by row (ψ = −β/(2dx)·ΔΦ/U); return ψ, strengths and edges (in ψ).
+
+    ``C`` complex (n_k, n_rows, n_span) holds the coefficients of n_k reduced frequencies and
+    ``upwash`` (n_rows, n_cols, n_k·n_up) their columns, k by k; ``wu`` (n_k·n_up,) is ω/U [1/m] of
+    each column.
 
     Edge boxes are treated so that the result varies smoothly as an edge moves across the
     lattice instead of jumping when an edge crosses a box centre:
@@ -338,19 +377,20 @@ def _march(
     """
     types, frac, on_wing = eb.types, eb.frac, eb.types == WING
     n_rows, n_cols = types.shape
-    n_up = upwash.shape[2]
-    n_span = C.shape[1]
+    n_up = upwash.shape[2]  # all columns of all k
+    n_k, _, n_span = C.shape
+    n_per = n_up // n_k
     # Mirror-symmetric spanwise convolution by DCTs (half-sample-symmetric strengths, even kernel):
     # a circular convolution of period 2P without wrap-around needs P ≥ 2·n_cols.
     n_fft = sfft.next_fast_len(2 * n_cols, real=True)
-    kern = np.zeros((n_rows, n_fft + 1), complex)
-    kern[:, :n_span] = C[:, : n_fft + 1]
-    kf = sfft.dct(kern, type=1, axis=1)[:, :n_fft]  # (n_rows, n_fft)
-    kf_rev = np.ascontiguousarray(kf.T[:, ::-1])  # column q holds row offset n_rows − 1 − q
-    wf = np.zeros((n_fft, n_rows, n_up), complex)  # spectra of the strength rows
+    kern = np.zeros((n_k, n_rows, n_fft + 1), complex)
+    kern[:, :, :n_span] = C[:, :, : n_fft + 1]
+    kf = sfft.dct(kern, type=1, axis=2)[:, :, :n_fft]  # (n_k, n_rows, n_fft)
+    kf_rev = np.ascontiguousarray(np.moveaxis(kf, 2, 0)[:, :, ::-1])  # (n_fft, n_k, rows reversed)
+    wf = np.zeros((n_fft, n_k, n_rows, n_per), complex)  # spectra of the strength rows
     psi = np.zeros((n_rows, n_cols, n_up), complex)
     strength = np.zeros_like(psi)
-    c00 = C[0, 0]
+    c00 = np.repeat(C[:, 0, 0], n_per)  # (n_up,)
     xc, yc = grid.centres()
     xc, yc = xc[:, 0], yc[0]
     active = set(range(len(grid.panels))) if panels is None else set(panels)
@@ -364,14 +404,15 @@ def _march(
     behind = np.zeros(n_cols, bool)  # the column has passed a trailing edge: a wake lies ahead
     mix_psi = np.zeros((n_cols, n_up), complex)  # ΔΦ of a wake beside a run that goes on, at its edge
     mix_x = np.full(n_cols, np.nan)
-    toeplitz = _mirrored_toeplitz(C, n_cols) if direct else None
+    toeplitz = [_mirrored_toeplitz(c, n_cols) for c in C] if direct else None
     for m in range(n_rows):
         if m > 0 and toeplitz is not None:
-            s_prev = np.einsum("inu,iuc->nc", toeplitz[m:0:-1], strength[:m])
+            s_prev = np.concatenate([np.einsum("inu,iuc->nc", t[m:0:-1], strength[:m, :, i * n_per:(i + 1) * n_per])
+                                     for i, t in enumerate(toeplitz)], axis=1)
         elif m > 0:
-            # Σ_{ν<m} C(m − ν, ·) ⊛ s(ν, ·), all at once in the transformed domain.
-            k_m = kf_rev[:, n_rows - 1 - m : n_rows - 1]
-            acc = np.matmul(k_m[:, None, :], wf[:, :m, :])[:, 0, :]
+            # Σ_{ν<m} C(m − ν, ·) ⊛ s(ν, ·), all at once in the transformed domain, every k at once.
+            k_m = kf_rev[:, :, n_rows - 1 - m : n_rows - 1]
+            acc = np.matmul(k_m[:, :, None, :], wf[:, :, :m, :])[:, :, 0, :].reshape(n_fft, n_up)
             s_prev = sfft.idct(acc, type=2, axis=0)[:n_cols]
         else:
             s_prev = np.zeros((n_cols, n_up), complex)
@@ -395,21 +436,21 @@ def _march(
                 p = grid.panel_of(m, int(n), panels)
                 x_l = float(grid.panels[p].x_le(np.array(yc[n])))
                 edges.add(int(n), x_l, -_edge_width(grid, p, int(n), active), p,
-                          te_psi[n] * np.exp(-1j * omega_over_u * (x_l - te_x[n])))
+                          te_psi[n] * np.exp(-1j * wu * (x_l - te_x[n])))
         diaph = t_row == DIAPHRAGM
         row[diaph] = -s_prev[diaph] / c00
         # A supersonic leading edge has undisturbed flow ahead, unless a wake lies there.
         cut = cut_le[m] | cut_tip[m] | (cut_free[m] & behind)
         f = frac[m, cut, None]
         # The off-wing part of the box: diaphragm (ΔΦ = 0) or, behind another surface, its wake.
-        off = np.where(behind[cut, None], te_psi[cut] * np.exp(-1j * omega_over_u * (xc[m] - te_x[cut]))[:, None], 0.0)
+        off = np.where(behind[cut, None], te_psi[cut] * np.exp(-1j * wu[None, :] * (xc[m] - te_x[cut])[:, None]), 0.0)
         row[cut] = f * upwash[m, cut] + (1.0 - f) * (off - s_prev[cut]) / c00
         sup = cut_free[m] & ~behind
         row[sup] = frac[m, sup, None] * upwash[m, sup]
         wake = t_row == WAKE
         if np.any(wake):
-            lag = np.exp(-1j * omega_over_u * (xc[m] - te_x[wake]))
-            row[wake] = (te_psi[wake] * lag[:, None] - s_prev[wake]) / c00
+            lag = np.exp(-1j * wu[None, :] * (xc[m] - te_x[wake])[:, None])
+            row[wake] = (te_psi[wake] * lag - s_prev[wake]) / c00
             off = cut_te_off[m]
             f = frac[m, off, None]
             row[off] = f * upwash[m, off] + (1.0 - f) * row[off]
@@ -428,7 +469,7 @@ def _march(
         mixed = point[m] & (frac[m] < 1.0) & np.isfinite(mix_x)
         if np.any(mixed):
             f = frac[m, mixed, None]
-            lag = np.exp(-1j * omega_over_u * (xc[m] - mix_x[mixed]))[:, None]
+            lag = np.exp(-1j * wu[None, :] * (xc[m] - mix_x[mixed])[:, None])
             row[mixed] = f * upwash[m, mixed] + (1.0 - f) * (mix_psi[mixed] * lag - s_prev[mixed]) / c00
         psi[m] = c00 * row + s_prev
         pt = point[m]
@@ -439,11 +480,11 @@ def _march(
             mix_psi[n], mix_x[n] = value, x_t
         for n, q, width, x_l in eb.inner_le.get(m, ()):
             # A panel starting inside the column's run: in front of it ΔΦ is that wake's, or 0.
-            value = mix_psi[n] * np.exp(-1j * omega_over_u * (x_l - mix_x[n])) if np.isfinite(mix_x[n]) else 0.0
+            value = mix_psi[n] * np.exp(-1j * wu * (x_l - mix_x[n])) if np.isfinite(mix_x[n]) else 0.0
             edges.add(n, x_l, -width, q, np.broadcast_to(value, (n_up,)))
         strength[m] = row
         buf[:n_cols] = row
-        wf[:, m, :] = sfft.dct(buf, type=2, axis=0)
+        wf[:, :, m, :] = sfft.dct(buf, type=2, axis=0).reshape(n_fft, n_k, n_per)
     # Runs that reach the last row end at their trailing edge inside it.
     edges.trailing(np.flatnonzero(types[-1] == WING), n_rows - 1, psi, run_start, xc, yc)
     # A column near a tip can hold lifting area without a single box centre on the wing.
