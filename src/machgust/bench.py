@@ -88,6 +88,17 @@ def bench_machbox(
     }
 
 
+def bench_psd(scenario, repeats: int = 3) -> dict[str, Any]:
+    """Return the wall time [s] of the whole PSD analysis of ``scenario`` as it stands (its own box
+    count and convergence setting), with and without interference, medians of ``repeats`` runs."""
+    from .psd_cli import analyse_psd
+
+    out: dict[str, Any] = {"chordwise_boxes": scenario.aero.chordwise_boxes, "goal_s": 3.0}
+    for key, interference in (("coupled_s", None), ("no_interference_s", False)):
+        out[key] = median_seconds(lambda i=interference: analyse_psd(scenario, interference=i), repeats)
+    return out
+
+
 def bench_gaf(scenario, model, n_k: int = 40, repeats: int = 1) -> dict[str, Any]:
     """Return the time of the GAFs (all modes + gust, ``n_k`` reduced frequencies) against the
     Mach-box solves alone for the same columns (the peer): the GAF overhead is their ratio − 1."""

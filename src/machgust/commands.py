@@ -122,7 +122,9 @@ def run_bench(args: argparse.Namespace) -> dict[str, Any]:
     result["gaf"] = bench_gaf(args.scenario, modal_model_of(args.scenario), n_k=8 if args.quick else 40,
                               repeats=args.repeats)
     if args.scenario.structure is not None:
-        from .bench import bench_rfa, bench_timedomain
+        from .bench import bench_psd, bench_rfa, bench_timedomain
+
+        result["psd"] = bench_psd(args.scenario, repeats=1 if args.quick else args.repeats)
 
         result["rfa"] = bench_rfa(args.scenario, repeats=1 if args.quick else 3)
         result["timedomain"] = bench_timedomain(args.scenario, hours=0.1 if args.quick else 1.0)
@@ -180,6 +182,10 @@ def human_bench(r: dict[str, Any]) -> str:
     ga = r["gaf"]
     lines.append(f"GAFs, {ga['modes']} modes + gust, {ga['n_k']} k, {ga['boxes']} boxes: {ga['gaf_s']:.2f} s vs "
                  f"Mach-box solves alone {ga['machbox_s']:.2f} s: overhead {100 * ga['overhead']:.1f} % (goal < 20 %)")
+    ps = r.get("psd")
+    if ps:
+        lines.append(f"psd at the scenario's {ps['chordwise_boxes']} boxes: {ps['coupled_s']:.2f} s with interference, "
+                     f"{ps['no_interference_s']:.2f} s without (goal ≤ {ps['goal_s']:g} s each)")
     rf = r.get("rfa")
     if rf:
         lines.append(f"rational fit, {rf['modes']} modes + {rf['zones']} gust zones, {rf['n_k']} k: Roger 6 lags "
