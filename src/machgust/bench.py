@@ -113,7 +113,7 @@ def bench_gaf(scenario, model, n_k: int = 40, repeats: int = 1) -> dict[str, Any
     def full() -> None:
         generalized_forces(setup, model, ks, q_pa=fl.dynamic_pressure_pa, velocity_mps=fl.velocity_mps)
 
-    grids = [setup.grid] + ([setup.coarse] if setup.coarse is not None else [])
+    grids = [setup.grid, *setup.coarse]
 
     def solves_only() -> None:
         for grid in grids:

@@ -244,6 +244,7 @@ CHECK = Command(
 )
 
 from . import commands as _stages  # noqa: E402  (after Command: the stage commands use no cli names)
+from . import converge_cli as _converge  # noqa: E402
 from . import cosim_cli as _cosim  # noqa: E402
 from . import fmu_cli as _fmu  # noqa: E402
 from . import mcap_cli as _mcap  # noqa: E402
@@ -278,6 +279,13 @@ PSD = Command(
     add_arguments=_psd.add_psd_arguments,
     run=_psd.run_psd,
     human=_psd.human_psd,
+)
+CONVERGE = Command(
+    name="converge",
+    help="grid-convergence study: aero, GAFs and psd at several Mach-box counts; is the scenario's converged?",
+    add_arguments=_converge.add_converge_arguments,
+    run=_converge.run_converge,
+    human=_converge.human_converge,
 )
 RUN = Command(
     name="run",
@@ -357,7 +365,8 @@ BENCH = Command(
 
 #: The subcommands, in the order ``machgust --help`` lists them.
 COMMANDS: list[Command] = [
-    CHECK, RUN, AERO, GAF, PSD, FIT, SIMULATE, REPLAY, PLOT, EXPORT_FMU, JSBSIM_AIRCRAFT, COSIM, SWEEP, FIGURES, BENCH,
+    CHECK, RUN, AERO, GAF, PSD, CONVERGE, FIT, SIMULATE, REPLAY, PLOT, EXPORT_FMU, JSBSIM_AIRCRAFT, COSIM, SWEEP,
+    FIGURES, BENCH,
 ]
 
 

@@ -12,8 +12,6 @@ import numpy as np
 
 from .errors import InputError
 
-DEFAULT_AERO_K = (0.0, 0.05, 0.1, 0.2, 0.3, 0.5)
-
 
 def parse_k_list(text: str) -> tuple[float, ...]:
     """Return the reduced frequencies of ``--k 0,0.05,0.1`` (finite, ≥ 0)."""
@@ -47,7 +45,7 @@ def add_aero_arguments(p: argparse.ArgumentParser) -> None:
 
 def run_aero(args: argparse.Namespace) -> dict[str, Any]:
     """Return rigid-body steady and unsteady coefficients of the scenario's configuration."""
-    from .aero import aero_from_scenario, rigid_coefficients
+    from .aero import DEFAULT_AERO_K, aero_from_scenario, rigid_coefficients
 
     sc = args.scenario
     ks = args.k or sc.aero.reduced_frequencies or DEFAULT_AERO_K
@@ -66,7 +64,8 @@ def run_aero(args: argparse.Namespace) -> dict[str, Any]:
         "boxes": {**counts, "box_chord_m": setup.grid.dx, "box_span_m": setup.grid.dy,
                   "grid": [setup.grid.n_rows, setup.grid.n_cols]},
         "interference": setup.interference,
-        "convergence": "richardson" if setup.coarse is not None else "none",
+        "convergence": "richardson" if setup.coarse else "none",
+        "extrapolation": None if res.gate is None else res.gate.summary(),
         "steady": {"CL_alpha": res.cl_alpha, "CM_alpha": res.cm_alpha, "x_cp_m": res.x_cp_m},
         "surfaces": [{"name": n, "CL_alpha": v} for n, v in res.surface_cl_alpha.items()],
         "unsteady": [

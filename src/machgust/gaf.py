@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .aero import AeroSetup, force_integrals
+from .aero import AeroSetup, ForceIntegrals, force_integrals
 from .errors import InputError
 
 
@@ -50,8 +50,11 @@ class GAF:
     names: tuple[str, ...]
     phase_rad: float = 0.0
     solutions: tuple | None = None
-    """Fine-grid Mach-box solutions per k (each a tuple of group solutions; columns = modes, then
-    the gust), kept on request for load summation (:meth:`MachBoxSolution.box_forces`)."""
+    """Working-grid Mach-box solutions per k (each a tuple of group solutions; columns = modes, then
+    the gust), kept on request."""
+    integrals: ForceIntegrals | None = None
+    """The force integrals behind the GAFs, kept with the solutions, for station loads converged
+    like the GAFs (:func:`machgust.aero.box_force_integrals`)."""
 
 
 def modal_shapes(shapes: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]):
@@ -110,7 +113,7 @@ def generalized_forces(
     f = force_integrals(setup, k, upwash, shapes, keep_solutions=keep_solutions, progress=progress)
     q = q_pa * f.total
     return GAF(f.k, q[:, :, :-1], q[:, :, -1], b, float(q_pa), float(velocity_mps), tuple(model.names),
-               float(phase_rad), f.solutions)
+               float(phase_rad), f.solutions, f if keep_solutions else None)
 
 
 def default_k(max_freq_hz: float, b_ref_m: float, velocity_mps: float, n: int = 40) -> np.ndarray:

@@ -13,18 +13,19 @@ An output y is linear in the modal coordinates a [m] and the gust W_g [m/s] (see
   loads on the free side bend it up) or −d, d the distance aft of the axis (torque [N·m], positive
   nose-up about the axis). Fuselage stations report shear and bending only (torque vanishes by symmetry).
 
-The box forces come from the fine grid's solutions (no Richardson extrapolation), so with
-``aero.convergence = "richardson"`` loads and GAFs differ by the fine grid's discretisation error.
+The box-force sums are made on every grid of the GAFs' convergence check and extrapolated under the
+same decision (:func:`machgust.aero.box_force_integrals`), so loads and GAFs are converged alike.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import beam
+from .aero import box_force_integrals
 from .beam import FUSELAGE_COMPONENTS
 from .errors import InputError
 from .frequency import G0_MPS2, AeroelasticSystem, KSpline
@@ -138,6 +139,22 @@ def _half_plane_part(centres: np.ndarray, box: tuple[float, float], point: np.nd
     return np.clip(frac, 0.0, 1.0), centroid
 
 
+def station_box_weights(stations: Sequence) -> Callable[[object, np.ndarray], np.ndarray]:
+    """Return the map from a box grid and its lifting-box mask (n_boxes,) to the aerodynamic load weights,
+    float (n_loads, n_lifting): shear, bending (and torque) of each station in turn, the order of the
+    output names, each cut box counted with its part on the summed side and its share on the station's
+    component (:func:`_station_weights` with ``box`` and ``share``)."""
+
+    def weights(grid, lifting: np.ndarray) -> np.ndarray:
+        xc, yc = grid.centres()
+        pts = np.column_stack([xc.ravel(), yc.ravel()])[lifting]
+        rows = [w for st in stations for _, _, w in _station_weights(
+            st, pts, box=(grid.dx, grid.dy), share=station_share(st, grid).ravel()[lifting])]
+        return np.array(rows).reshape(-1, len(pts))
+
+    return weights
+
+
 def build_outputs(model, gaf, *, pilot_x_m: float | None = None, stations: Sequence | None = None,
                   delay_x_m: float = 0.0) -> OutputSet:
     """Return the outputs ``cg_accel_g``, ``pilot_accel_g`` and every station's shear, bending and torque.
@@ -163,34 +180,18 @@ def build_outputs(model, gaf, *, pilot_x_m: float | None = None, stations: Seque
     n_acc = len(names)
     if not chosen:
         return OutputSet(tuple(names), tuple(units), np.array(rows), None, None)
-    if gaf.solutions is None:
+    if gaf.integrals is None:
         raise InputError("gaf: computed without keep_solutions=True; station loads need the Mach-box solutions")
-    sol0 = gaf.solutions[0][0]
-    xc, yc = sol0.grid.centres()
-    box_xy = np.column_stack([xc.ravel(), yc.ravel()])
-    lifting = np.zeros(box_xy.shape[0], bool)  # boxes with lifting area (edge boxes whose centre is off it too)
-    for sol in gaf.solutions[0]:
-        lifting |= (sol.area > 0.0).ravel()
-    box_w = []
     for st in chosen:
-        on_wing = _station_weights(st, box_xy[lifting], box=(sol0.grid.dx, sol0.grid.dy),
-                                   share=station_share(st, sol0.grid).ravel()[lifting])
-        for (suffix, unit, wn), (_, _, wb) in zip(_station_weights(st, model.node_xy, model.node_component),
-                                                  on_wing, strict=True):
+        for suffix, unit, wn in _station_weights(st, model.node_xy, model.node_component):
             names.append(f"{st.name}_{suffix}")
             units.append(unit)
             rows.append(model.node_phi @ (model.node_mass * wn))  # inertial ω² m z
-            full = np.zeros(box_xy.shape[0])
-            full[lifting] = wb
-            box_w.append(full)
     if len(set(names)) != len(names):
         raise InputError(f"stations: output names clash: {names}")
-    weights = np.array(box_w)  # (n_loads, n_boxes)
     n_k, n_h = gaf.q_modes.shape[:2]
     aero = np.zeros((n_k, len(names), n_h + 1), complex)
-    for ik, parts in enumerate(gaf.solutions):
-        forces = sum(s.box_forces() for s in parts)
-        aero[ik, n_acc:] = gaf.q_pa * weights @ forces.reshape(-1, n_h + 1)
+    aero[:, n_acc:] = gaf.q_pa * box_force_integrals(gaf.integrals, station_box_weights(chosen))
     delay = delay_x_m / gaf.b_ref_m
     return OutputSet(tuple(names), tuple(units), np.array(rows), KSpline(gaf.k, aero[:, :, :n_h]),
                      KSpline(gaf.k, aero[:, :, n_h], delay))

@@ -27,12 +27,12 @@ import numpy as np
 from scipy.linalg import expm
 
 from . import rfa, rfa_time
-from .aero import AeroSetup, force_integrals
+from .aero import AeroSetup, box_force_integrals, force_integrals
 from .discrete import DiscreteModel
 from .errors import InputError, ModelError
 from .frequency import G0_MPS2
 from .gaf import modal_shapes
-from .loads import _station_weights, default_pilot_x_m, station_share
+from .loads import _station_weights, default_pilot_x_m, station_box_weights
 
 
 @dataclass(frozen=True)
@@ -125,34 +125,24 @@ def aero_table(setup: AeroSetup, model, k, zones: GustZones, q_pa: float, statio
 
     f = force_integrals(setup, k, upwash, shapes, keep_solutions=True)
     q_modal = q_pa * f.total  # (n_k, n_h, n_h + n_z)
-    names, units, load_w, _ = _load_weights(model, stations, f)
-    rows = [q_pa * load_w @ forces for forces in _box_forces(f)]
-    q = np.concatenate([q_modal, np.array(rows).reshape(f.k.size, len(names), n_h + zones.x_ref_m.size)], axis=1)
+    names, units, load_w = _load_weights(model, stations, f)
+    rows = q_pa * box_force_integrals(f, load_w)
+    q = np.concatenate([q_modal, rows], axis=1)
     return AeroTable(f.k, q, n_h, zones, tuple(names), tuple(units))
 
 
-def _load_weights(model, stations, f) -> tuple[list[str], list[str], np.ndarray, np.ndarray]:
-    """Return the station loads' names, units, box weights (n_loads, n_boxes) and the box centres (n_boxes, 2)
-    of the force integrals ``f``'s grid (``stations``: names, or None for all of the model's)."""
+def _load_weights(model, stations, f):
+    """Return the station loads' names, units and box-weight map (:func:`machgust.loads.station_box_weights`)
+    for the force integrals ``f`` (``stations``: names, or None for all of the model's)."""
     chosen = model.stations if stations is None else [model.station(s) for s in stations]
     xc, yc = f.solutions[0][0].grid.centres()
     box_xy = np.column_stack([xc.ravel(), yc.ravel()])
-    names, units, weights = [], [], []
+    names, units = [], []
     for st in chosen:
-        grid = f.solutions[0][0].grid
-        for suffix, unit, wb in _station_weights(st, box_xy, box=(grid.dx, grid.dy),
-                                                 share=station_share(st, grid).ravel()):
+        for suffix, unit, _ in _station_weights(st, box_xy[:1]):
             names.append(f"{st.name}_{suffix}")
             units.append(unit)
-            weights.append(wb)
-    return names, units, np.asarray(weights).reshape(len(weights), box_xy.shape[0]), box_xy
-
-
-def _box_forces(f):
-    """Yield each reduced frequency's box forces of ``f``, float (n_boxes, n_upwash), its groups summed."""
-    for parts in f.solutions:
-        forces = sum(s.box_forces() for s in parts)
-        yield forces.reshape(-1, forces.shape[-1])
+    return names, units, station_box_weights(chosen)
 
 
 def _receiving_table(setup: AeroSetup, model, k, zones: GustZones, q_pa: float, stations) -> AeroTable:
@@ -176,13 +166,17 @@ def _receiving_table(setup: AeroSetup, model, k, zones: GustZones, q_pa: float, 
     ref = np.exp(1j * f.k[:, None] * zones.x_ref_m[None, :] / b)  # zone z referenced to the gust at x_z
     q_zones = f.total[:, n_h:, n_h].reshape(f.k.size, n_h, n_z) * ref[:, None, :]
     q_modal = q_pa * np.concatenate([f.total[:, :n_h, :n_h], q_zones], axis=2)
-    names, units, load_w, box_xy = _load_weights(model, stations, f)
-    chi_box = zones.weights(box_xy[:, 0])[0]  # (n_z, n_boxes)
-    rows = []
-    for ik, forces in enumerate(_box_forces(f)):
-        zone_part = (load_w @ (chi_box.T * forces[:, n_h:])) * ref[ik]
-        rows.append(q_pa * np.concatenate([load_w @ forces[:, :n_h], zone_part], axis=1))
-    q = np.concatenate([q_modal, np.array(rows).reshape(f.k.size, len(names), n_h + n_z)], axis=1)
+    names, units, load_w = _load_weights(model, stations, f)
+    n_l = len(names)
+
+    def zone_load_w(grid, lifting):  # the loads, then each load times each zone's hat
+        w = load_w(grid, lifting)
+        chi = zones.weights(grid.centres()[0].ravel()[lifting])[0]
+        return np.concatenate([w, (w[:, None, :] * chi[None]).reshape(n_l * n_z, -1)])
+
+    sums = box_force_integrals(f, zone_load_w)
+    zone_part = sums[:, n_l:, n_h].reshape(f.k.size, n_l, n_z) * ref[:, None, :]
+    q = np.concatenate([q_modal, q_pa * np.concatenate([sums[:, :n_l, :n_h], zone_part], axis=2)], axis=1)
     return AeroTable(f.k, q, n_h, zones, tuple(names), tuple(units))
 
 
