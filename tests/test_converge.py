@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -15,34 +14,13 @@ from numpy.testing import assert_allclose
 from machgust import aero, theory
 from machgust.cli import main
 from machgust.converge import assess
+from test_machbox import delta, rectangle, steady
 
 SEED = Path(__file__).resolve().parents[1] / "scenarios" / "seed_wing_tail_m25.toml"
 
 
-@dataclass(frozen=True)
-class Panel:
-    name: str
-    component: str
-    root_le_m: tuple[float, float]
-    root_chord_m: float
-    tip_chord_m: float
-    semispan_m: float
-    le_sweep_rad: float
-
-
-def rectangle(mach: float, beta_a: float) -> Panel:
-    return Panel("wing", "wing", (0.0, 0.0), 1.0, 1.0, beta_a / (2.0 * math.sqrt(mach * mach - 1.0)), 0.0)
-
-
-def delta(mach: float, m: float) -> Panel:
-    cot = m / math.sqrt(mach * mach - 1.0)
-    return Panel("delta", "delta", (0.0, 0.0), 1.0, 0.0, cot, math.atan(1.0 / cot))
-
-
-def steady_cl(panel: Panel, mach: float, n: int, convergence: str):
-    setup = aero.build_aero([panel], mach, 0.5, chordwise_boxes=n, convergence=convergence)
-    area = 2.0 * 0.5 * (panel.root_chord_m + panel.tip_chord_m) * panel.semispan_m
-    return aero.rigid_coefficients(setup, [], area, 0.0, 1.0), setup
+def steady_cl(panel, mach: float, n: int, convergence: str):
+    return steady([panel], mach, n, convergence)
 
 
 H = (0.02, 0.03, 0.045)
