@@ -368,7 +368,7 @@ def run_run(args: argparse.Namespace) -> dict[str, Any]:
     from .psd_cli import analyse_psd, psd_result
     from .simulate_cli import run_simulate
 
-    steps = ["aero", "psd", "psd without interference", "figures", "time simulation"]
+    steps = ["aero", "psd", "psd without interference", "grid check", "figures", "time simulation"]
     bar = tqdm(total=len(steps), desc="run", unit="stage", disable=None, leave=False)
     stages["aero"] = run_aero(argparse.Namespace(scenario=sc, k=None, no_interference=False))
     bar.update()
@@ -377,6 +377,8 @@ def run_run(args: argparse.Namespace) -> dict[str, Any]:
     bar.update()
     alone = analyse_psd(sc, interference=False)
     stages["psd_uncoupled"] = psd_result(alone)
+    bar.update()
+    stages["grid_check"] = _grid_check(sc, stages["aero"], coupled, alone)
     bar.update()
     fig_dir = out / "figures"
     fig_dir.mkdir()
@@ -404,6 +406,7 @@ def run_run(args: argparse.Namespace) -> dict[str, Any]:
         n0 = "–" if o["N0_hz"] is None else f"{o['N0_hz']:.3f}"
         md.append(f"| {name} | {o['unit']} | {o['rms']:.5g} | {o0['rms']:.5g} | {n0} |")
     md += ["", f"CG acceleration rms ratio coupled / uncoupled: {cg / cg0:.3f} (seed paper: 0.67).", "",
+           *_grid_check_md(stages["grid_check"]), "",
            f"## Time simulation ({stages['simulate']['samples']} samples at {stages['simulate']['dt_s']} s, "
            f"seed {stages['simulate']['seed']})", "",
            "| output | rms (time) | rms (PSD, same filter) | ratio | 95 % interval | within |",
@@ -419,7 +422,38 @@ def run_run(args: argparse.Namespace) -> dict[str, Any]:
     checks = {n: o["within"] for n, o in stages["simulate"]["outputs"].items() if not n.startswith("q_")}
     return {"out": str(out), "report_json": str(report_json), "report_md": str(report_md), "figures": files,
             "mcap_log": stages["simulate"]["log"], "cg_accel_rms_g": cg, "cg_accel_rms_uncoupled_g": cg0,
-            "rms_check_within": checks}
+            "rms_check_within": checks, "grid_converged": stages["grid_check"]["converged"],
+            "grid_worst": stages["grid_check"]["worst"]}
+
+
+GRID_CHECK_METHOD = ("the scenario's box count against a grid of 1/1.5 as many boxes (two grids: the error "
+                     "estimate is the change between them; `machgust converge` compares with finer grids)")
+
+
+def _grid_check(sc, aero_stage: dict[str, Any], coupled, alone) -> dict[str, Any]:
+    """Return ``run``'s grid verdict: :func:`machgust.converge.coarser_check` (JSON-able), or the full
+    study at the scenario's resolution and finer when it gives a box chord instead of a count."""
+    from .converge import coarser_check, convergence_study, study_result, study_values
+
+    steady = aero_stage["steady"]
+    own = study_values(steady["CL_alpha"], steady["CM_alpha"], coupled, alone)
+    study = coarser_check(sc, own, aero_stage["boxes"]["box_chord_m"])
+    method = GRID_CHECK_METHOD
+    if study is None:
+        study, method = convergence_study(sc), "`machgust converge` at the default box counts"
+    return {"method": method, **study_result(study)}
+
+
+def _grid_check_md(check: dict[str, Any]) -> list[str]:
+    w = check["worst"]
+    verdict = "converged" if check["converged"] else "NOT converged"
+    return [f"## Grid convergence: {verdict} to {100 * check['tolerance']:g} %", "",
+            f"Check: {check['method']}, at {', '.join(map(str, check['boxes']))} chordwise boxes. "
+            f"Worst output: {w['name']} (error estimate {100 * w['error_estimate']:.2f} %).", "",
+            "| output | " + " | ".join(f"{n} boxes" for n in check["boxes"]) + " | error estimate |",
+            "|---|" + "---|" * len(check["boxes"]) + "---|",
+            *(f"| {n} | " + " | ".join(f"{v:.5g}" for v in o["values"]) + f" | {100 * o['error_estimate']:.2f} %"
+              + ("" if o["converged"] else " (not converged)") + " |" for n, o in check["outputs"].items())]
 
 
 def human_run(r: dict[str, Any]) -> str:
@@ -431,6 +465,8 @@ def human_run(r: dict[str, Any]) -> str:
             f"{n} {'ok' if v else 'OUTSIDE'}" for n, v in r["rms_check_within"].items()),
         f"CG acceleration rms per unit sigma_w: {r['cg_accel_rms_g']:.5f} g coupled, "
         f"{r['cg_accel_rms_uncoupled_g']:.5f} g without wing-tail interference",
+        f"grid: {'converged' if r['grid_converged'] else 'NOT converged'} (worst {r['grid_worst']['name']}, "
+        f"error estimate {100 * r['grid_worst']['error_estimate']:.2f} %; see the report)",
     ])
 
 

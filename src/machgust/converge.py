@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -77,17 +77,24 @@ def study_outputs(scenario) -> tuple[dict[str, float], float]:
     setup = aero_from_scenario(scenario)
     rigid = rigid_coefficients(setup, scenario.aero.reduced_frequencies or DEFAULT_AERO_K, ref.area_m2, ref.x_m,
                                ref.chord_m)
-    out = {"CL_alpha": rigid.cl_alpha, "CM_alpha": rigid.cm_alpha}
-    if scenario.structure is not None:
-        coupled = analyse_psd(scenario)
-        alone = analyse_psd(scenario, interference=False)
+    if scenario.structure is None:
+        return study_values(rigid.cl_alpha, rigid.cm_alpha), setup.grid.dx
+    return study_values(rigid.cl_alpha, rigid.cm_alpha, analyse_psd(scenario),
+                        analyse_psd(scenario, interference=False)), setup.grid.dx
+
+
+def study_values(cl_alpha: float, cm_alpha: float, coupled=None, alone=None) -> dict[str, float]:
+    """Return the study's outputs ({name: value}, see :func:`study_outputs`) from the steady slopes and
+    the psd analyses (:class:`~machgust.psd_cli.PsdAnalysis`) with and without interference."""
+    out = {"CL_alpha": float(cl_alpha), "CM_alpha": float(cm_alpha)}
+    if coupled is not None:
         out.update({n: float(v) for n, v in zip(coupled.stats.names, coupled.stats.rms, strict=True)})
         out.update({n + NO_INTERFERENCE: float(v) for n, v in zip(alone.stats.names, alone.stats.rms, strict=True)})
         for r in coupled.roots:
             key = "root_" + "_".join(r.name.split())
             out[key + "_freq_hz"] = float(r.freq_hz)
             out[key + "_damping_ratio"] = float(r.damping_ratio)
-    return out, setup.grid.dx
+    return out
 
 
 @dataclass(frozen=True)
@@ -166,9 +173,11 @@ def assess(values: Sequence[float], box_chords_m: Sequence[float], own_index: in
 
 
 def convergence_study(scenario, boxes: Sequence[int] | None = None, tolerance: float = 0.01,
-                      progress: Callable[[str], None] | None = None) -> ConvergenceStudy:
+                      progress: Callable[[str], None] | None = None,
+                      known: Mapping[int, tuple[dict[str, float], float]] | None = None) -> ConvergenceStudy:
     """Return the convergence study of ``scenario`` at chordwise box counts ``boxes`` (default: its own
-    count, ×1.5 and ×2.25); the scenario's own count is always among them.
+    count, ×1.5 and ×2.25); the scenario's own count is always among them. ``known`` gives outputs
+    already computed ({box count: (:func:`study_outputs`' values, box chord [m])}), which are not redone.
 
     Raises
     ------
@@ -192,7 +201,7 @@ def convergence_study(scenario, boxes: Sequence[int] | None = None, tolerance: f
             progress(f"converge: {n} chordwise boxes …")
         t0 = time.perf_counter()
         try:
-            values, dx = study_outputs(with_box_count(scenario, n))
+            values, dx = known[n] if known and n in known else study_outputs(with_box_count(scenario, n))
         except ModelError as exc:
             raise ModelError(f"at {n} chordwise boxes: {exc}") from None
         timing[str(n)] = time.perf_counter() - t0
@@ -205,6 +214,21 @@ def convergence_study(scenario, boxes: Sequence[int] | None = None, tolerance: f
     outputs = {n: assess([g[n] for g in per_grid], chords, own_index, tolerance) for n in names}
     timing["total"] = time.perf_counter() - t_all
     return ConvergenceStudy(counts, own, tuple(chords), float(tolerance), outputs, timing)
+
+
+def coarser_check(scenario, own_values: dict[str, float], own_box_chord_m: float, tolerance: float = 0.01,
+                   progress: Callable[[str], None] | None = None) -> ConvergenceStudy | None:
+    """Return the cheap grid check of ``machgust run``: the scenario's own count (outputs given) against
+    a grid of 1/1.5 of its boxes, about 44 % of the cost; with two grids the error estimate is the
+    change between them (no order). None when the scenario gives ``aero.box_chord_m`` (its grid is not
+    one of a chordwise count) or is too coarse to coarsen."""
+    if scenario.aero.chordwise_boxes is None:
+        return None
+    own = int(scenario.aero.chordwise_boxes)
+    coarse = max(CHORDWISE_BOXES_RANGE[0], round(own / DEFAULT_REFINEMENT[1]))
+    if coarse >= own:
+        return None
+    return convergence_study(scenario, (coarse, own), tolerance, progress, known={own: (own_values, own_box_chord_m)})
 
 
 def study_result(study: ConvergenceStudy) -> dict[str, object]:
