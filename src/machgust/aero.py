@@ -282,8 +282,9 @@ def box_force_integrals(f: ForceIntegrals, weights: Callable[[BoxGrid, np.ndarra
     if f.grid_solutions is None:
         raise InputError("force integrals: computed without keep_solutions=True; box loads need the solutions")
     n_up = f.total.shape[-1]  # the solutions also hold the check's reference columns, after these
+    used = 2 if f.gate is not None and f.gate.extrapolated else 1  # Richardson reads the two finest grids
     per_grid = []
-    for sols in f.grid_solutions:
+    for sols in f.grid_solutions[:used]:
         grid = sols[0][0].grid
         lifting = np.zeros(grid.n_boxes, bool)  # boxes with lifting area (edge boxes whose centre is off it too)
         for s in sols[0]:
