@@ -113,7 +113,7 @@ def test_station_loads_are_extrapolated_with_the_integrals():
     ones = lambda x, y: np.stack([np.ones((1,) + np.shape(x)), np.zeros((1,) + np.shape(x))])  # noqa: E731
     f = aero.force_integrals(setup, [0.0, 0.2, 0.5], aero.rigid_upwash(0.3, 1.0), ones, keep_solutions=True)
     assert f.gate.extrapolated
-    loads = aero.box_force_integrals(f, lambda p: np.ones((1, len(p))))
+    loads = aero.box_force_integrals(f, lambda grid, lifting: np.ones((1, int(lifting.sum()))))
     assert_allclose(2.0 * loads[:, 0], f.total[:, 0], rtol=1e-11)
     plain = aero.build_aero([panel], 2.0, 0.5, chordwise_boxes=30, convergence="none")
     g = aero.force_integrals(plain, [0.0, 0.2, 0.5], aero.rigid_upwash(0.3, 1.0), ones)
