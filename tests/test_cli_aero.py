@@ -66,8 +66,8 @@ def write(tmp_path, text):
         (lambda s: s.replace("le_sweep_deg = 20.0", "le_sweep_deg = 95.0"), "le_sweep_deg"),
         (lambda s: s.replace("tip_chord_m = 4.0", "tip_chord_m = -1.0"), "tip_chord_m"),
         (lambda s: s.replace("semispan_m = 3.0", "semispan_m = 0.0"), "semispan_m"),
-        (lambda s: s.replace("chordwise_boxes = 40", "box_chord_m = 0.0005"), "aero.box_chord_m"),
-        (lambda s: s.replace("chordwise_boxes = 40", "chordwise_boxes = 0"), "aero.chordwise_boxes"),
+        (lambda s: s.replace("chordwise_boxes = 60", "box_chord_m = 0.0005"), "aero.box_chord_m"),
+        (lambda s: s.replace("chordwise_boxes = 60", "chordwise_boxes = 0"), "aero.chordwise_boxes"),
     ],
 )
 def test_bad_input_is_one_line_exit_2(tmp_path, capsys, edit, message):

@@ -61,7 +61,7 @@ def test_check_seed_json(capsys):
     assert [c["name"] for c in result["components"]] == ["wing", "tail"]
     assert result["planform_area_m2"] == pytest.approx(24.0 + 4 * 1.3045)
     assert result["aero"] == {
-        "chordwise_boxes": 40,
+        "chordwise_boxes": 60,
         "box_chord_m": None,
         "interference": True,
         "convergence": "richardson",

@@ -140,7 +140,7 @@ def test_assess_uses_the_richardson_value_only_through_the_gate():
 @pytest.mark.slow
 def test_converge_on_a_coarse_scenario_says_not_converged_and_names_the_worst(tmp_path, capsys):
     path = tmp_path / "seed_coarse.toml"
-    path.write_text(SEED.read_text().replace("chordwise_boxes = 40", "chordwise_boxes = 8"))
+    path.write_text(SEED.read_text().replace("chordwise_boxes = 60", "chordwise_boxes = 8"))
     assert main(["converge", str(path), "--boxes", "12,18", "--json"]) == 0
     out, err = capsys.readouterr()
     r = json.loads(out)

@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def sst_text(extra: str = "") -> str:
     """The SST scenario on a coarse grid (30 chordwise boxes, no Richardson) with the preset structure."""
     text = (ROOT / "scenarios" / "sst_m27.toml").read_text()
-    text = text.replace("chordwise_boxes = 60", 'chordwise_boxes = 30\nconvergence = "none"')
+    text = text.replace("chordwise_boxes = 100", 'chordwise_boxes = 30\nconvergence = "none"')
     if "[structure]" not in text:
         text += '\n[structure]\npreset = "sst"\n'
     return text + extra

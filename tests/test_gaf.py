@@ -110,7 +110,7 @@ def test_flexible_gafs_of_the_sst_are_finite_and_low_frequency_consistent():
     sc = load_scenario(ROOT / "scenarios" / "sst_m27.toml")
     if sc.structure is None:
         pytest.fail("scenarios/sst_m27.toml must carry a [structure] section")
-    text = sc.text.replace("chordwise_boxes = 60", "chordwise_boxes = 24")
+    text = sc.text.replace("chordwise_boxes = 100", "chordwise_boxes = 24")
     sc = parse_scenario(text, sc.name, sc.source)
     from machgust.commands import modal_model_of
 

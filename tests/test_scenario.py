@@ -70,7 +70,7 @@ def test_seed_wing_tail_scenario():
     assert_allclose(math.degrees(tail.le_sweep_rad), 25.0)
     assert_allclose((2 * tail.semispan_m) ** 2 / (2 * tail.area_m2), 1.3045, rtol=1e-12)
     assert tail.root_le_m[0] > wing.root_le_m[0] + wing.root_chord_m  # behind the wing
-    assert sc.aero.chordwise_boxes == 40
+    assert sc.aero.chordwise_boxes == 60
     assert sc.text.startswith("# Seed paper")
 
 
