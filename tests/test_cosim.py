@@ -243,10 +243,12 @@ def test_linear_reference_of_the_generated_aircraft_is_the_linear_model(concorde
 
 
 def test_small_one_minus_cosine_gust_matches_the_linear_simulation(sst):
-    # Issue 8 bar: peak loads within 5 % of the standalone linear model on the same gust. Measured at
-    # dt = 5 ms with the implicit exchange: H = 350 ft all within 0.25 %, H = 100 ft within 0.3 % (the
-    # explicit exchange gave 350 ft: cg +2.7 %; 100 ft: cg +9 %, pivot bending +53 %).
-    dt = 1.0 / 200.0
+    # Bar: peak loads within 5 % of the standalone linear model on the same gust. The block has no
+    # direct gust feed-through (its gust columns fall off beyond the GAF table), so its rigid-mode lift
+    # answers a gust sample one step later, and JSBSim integrates the rigid body on that: the exchange
+    # converges like dt. Measured with the implicit exchange at dt = 1 ms: H = 350 ft within 0.5 %,
+    # H = 100 ft within 1.4 %; at 5 ms 350 ft: cg +5.8 %, 100 ft: cg +9.7 %, pivot shear −14 %.
+    dt = 1.0 / 1000.0
     for h in (350.0, 100.0):
         r = cosim(sst, "generated", duration_s=3.0, dt_s=dt, discrete_gust_h_ft=h, elastic=True)
         dm, ys = _linear_peaks(sst, r.w_mps, dt)

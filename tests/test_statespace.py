@@ -327,6 +327,7 @@ def test_cosim_block_reproduces_the_free_model_given_its_rigid_motion():
     from machgust import statespace as S
     from machgust.commands import modal_model_of
     from machgust.gusts import one_minus_cosine
+    from machgust.turbulence import delayed_samples
 
     sc = load_scenario(SEED)
     dt = 0.001
@@ -346,7 +347,8 @@ def test_cosim_block_reproduces_the_free_model_given_its_rigid_motion():
     xs, ys = np.array(xs), np.array(ys)
     names = dfree.state_names
     i_th, i_hd, i_q = names.index("q_pitch"), names.index("qdot_plunge"), names.index("qdot_pitch")
-    xdot = xs @ free.a.T + dfree.zone_inputs(w) @ free.b.T
+    zone_gusts = delayed_samples(w, dt, free.zone_delays_s).T  # w(t_n − τ_z) for the continuous B
+    xdot = xs @ free.a.T + zone_gusts @ free.b.T
     v = np.column_stack([xs[:, i_th] / b, xs[:, i_hd], xs[:, i_q] / b, xdot[:, i_hd], xdot[:, i_q] / b])
     yb = Stepper(dblk).run(w, v)
     for name in ("cg_accel_g", "pivot_bending_Nm", "pivot_torque_Nm", "tail_root_bending_Nm", "q_flex1_m"):
@@ -427,16 +429,24 @@ def test_fit_command_json_contract(capsys):
             assert el["max_rel_error"] == pytest.approx(zone[(el["i"], el["j"])], rel=1e-9, abs=1e-15)
 
 
-def test_modal_batch_path_matches_extended_precision(sst):
-    # The turbulence batch path runs in eigenvector coordinates (cond(V) ≈ 2.5e5 here); its rounding is
-    # checked against an 80-bit run of the dense recursion. Measured, 20k steps from a gust's state:
-    # loads and accelerations 1.6e-7 … 4.4e-7 of each output's peak, modal coordinates up to 2.0e-6
-    # (the dense float64 recursion: ≤ 2.8e-8). Stated accuracy: 1e-6 and 5e-6.
+@pytest.fixture(scope="module")
+def seed_model():
+    return build_time_model(load_scenario(SEED))
+
+
+@pytest.mark.parametrize("which", ["sst", "seed"])
+@pytest.mark.parametrize("threads", [1, 2])
+def test_modal_batch_path_matches_extended_precision(which, threads, request):
+    # The turbulence batch path runs in eigenvector coordinates of the balanced A; its rounding,
+    # ~cond(V)·ε times the outputs' cancellation, is checked against an 80-bit run of the dense
+    # recursion, 20k steps from a gust's state, with the eigen-decomposition computed under 1 and 2
+    # BLAS threads. Measured: SST 3.8e-9 / 6.2e-9, seed 2.3e-10 / 2.0e-10 of each output's peak.
+    from threadpoolctl import threadpool_limits
+
     from machgust.discrete import modal_form, simulate_modal
 
-    dm = sst[2].discrete
-    form = modal_form(dm)
-    assert form is not None and form.condition < 1e8
+    tm = request.getfixturevalue("sst")[2] if which == "sst" else request.getfixturevalue("seed_model")
+    dm = tm.discrete
     rng = np.random.default_rng(5)
     n = 20_000
     w = rng.standard_normal(n + 5000)
@@ -450,11 +460,15 @@ def test_modal_batch_path_matches_extended_precision(sst):
     for k in range(n):
         ref[k] = c @ x + du[k]
         x = a @ x + bu[k]
-    y, x_end = simulate_modal(dm, u, x0)
+    dm.meta.pop("_modal_form", None)
+    with threadpool_limits(threads):
+        form = modal_form(dm)
+        assert form is not None and form.condition < 1e5
+        y, x_end = simulate_modal(dm, u, x0)
+    dm.meta.pop("_modal_form", None)
     err = np.abs(y - ref).max(axis=0) / np.abs(ref).max(axis=0)
-    modal = np.array([nm.startswith("q_") for nm in dm.output_names])
-    assert err[~modal].max() < 1e-6 and err[modal].max() < 5e-6, dict(zip(dm.output_names, err, strict=True))
-    assert np.max(np.abs(x_end - x.astype(float))) < 5e-6 * np.abs(x.astype(float)).max()
+    assert err.max() < 1e-8, dict(zip(dm.output_names, err, strict=True))
+    assert np.max(np.abs(x_end - x.astype(float))) < 1e-8 * np.abs(x.astype(float)).max()
 
 
 def test_modal_form_falls_back_on_a_defective_matrix_and_follows_the_model():

@@ -359,9 +359,9 @@ def run_run(args: argparse.Namespace) -> dict[str, Any]:
 
     from .figures import gust_figures
     from .plots import write_gust_figures
-    from .plots_psd import write_psd_figures
+    from .plots_psd import write_psd_figures, write_record_psd_figures
     from .psd_cli import analyse_psd, psd_result
-    from .simulate_cli import run_simulate
+    from .simulate_cli import FIT_RMS_TOLERANCE, simulate_with_record
 
     steps = ["aero", "psd", "psd without interference", "figures", "time simulation"]
     bar = tqdm(total=len(steps), desc="run", unit="stage", disable=None, leave=False)
@@ -379,10 +379,13 @@ def run_run(args: argparse.Namespace) -> dict[str, Any]:
     files += [str(p) for p in write_psd_figures(coupled.stats, coupled.correlation_pairs, fig_dir,
                                                 others=[("no interference", alone.stats)])]
     bar.update()
-    sim_args = argparse.Namespace(scenario=sc, duration_s=args.duration_s, dt_s=0.005, seed=args.seed,
+    sim_args = argparse.Namespace(scenario=sc, duration_s=args.duration_s, dt_s=None, seed=args.seed,
                                   gust_csv=None, discrete_gust=None, output_csv=str(out / "timeseries.csv"),
-                                  log=str(out / "run.mcap"))
-    stages["simulate"] = run_simulate(sim_args)
+                                  log=str(out / "run.mcap"), frequency_domain=coupled)
+    stages["simulate"], record = simulate_with_record(sim_args)
+    names = [n for n in stages["simulate"]["outputs"]]
+    record_figs = write_record_psd_figures(coupled.stats, record.y, names, stages["simulate"]["dt_s"], fig_dir)
+    files += [str(p) for p in record_figs]
     bar.update()
     bar.close()
     files.append(str(out / "timeseries.csv"))
@@ -401,17 +404,29 @@ def run_run(args: argparse.Namespace) -> dict[str, Any]:
     md += ["", f"CG acceleration rms ratio coupled / uncoupled: {cg / cg0:.3f} (seed paper: 0.67).", "",
            f"## Time simulation ({stages['simulate']['samples']} samples at {stages['simulate']['dt_s']} s, "
            f"seed {stages['simulate']['seed']})", "",
-           "| output | rms (time) | rms (PSD, same filter) | ratio | 95 % interval | within |",
-           "|---|---|---|---|---|---|"]
+           f"Step: {stages['simulate']['dt_s']} s, {stages['simulate']['dt_reason']}.", "",
+           "rms of the frequency-domain method (Mach-box GAFs, no rational fit), of the fitted time model "
+           "(exact stationary rms for this filter and step) and of the record. *within*: the record's rms "
+           "inside its 95 % interval around the frequency-domain rms widened by the fit's stated "
+           f"{100 * FIT_RMS_TOLERANCE:g} %, and around the fitted model's.", "",
+           "| output | rms (frequency domain) | rms (fitted model) | rms (record) | record / freq. domain | "
+           "within (freq. domain) | within (fitted model) |",
+           "|---|---|---|---|---|---|---|"]
     for name, o in stages["simulate"]["outputs"].items():
         if name.startswith("q_"):
             continue
-        md.append(f"| {name} | {o['rms_time']:.5g} | {o['rms_psd']:.5g} | {o['ratio']:.4f} | "
-                  f"[{o['ci95'][0]:.5g}, {o['ci95'][1]:.5g}] | {'yes' if o['within'] else 'NO'} |")
+        fd = o.get("rms_frequency_domain")
+        fd_cells = (f"– | {o['rms_psd']:.5g} | {o['rms_time']:.5g} | – | –" if fd is None else
+                    f"{fd:.5g} | {o['rms_psd']:.5g} | {o['rms_time']:.5g} | {o['ratio_frequency_domain']:.4f} | "
+                    f"{'yes' if o['within_frequency_domain'] else 'NO'}")
+        md.append(f"| {name} | {fd_cells} | {'yes' if o['within'] else 'NO'} |")
+    md += ["", "## Figures", ""]
+    md += [f"![{Path(f).stem}](figures/{Path(f).name})" for f in files if f.endswith(".png")]
     md += ["",
            f"MCAP log: `{stages['simulate']['log']}` (replay: `machgust replay {stages['simulate']['log']}`).", ""]
     report_md = atomic_write_text(out / "report.md", "\n".join(md))
-    checks = {n: o["within"] for n, o in stages["simulate"]["outputs"].items() if not n.startswith("q_")}
+    checks = {n: bool(o["within"] and o.get("within_frequency_domain", True))
+              for n, o in stages["simulate"]["outputs"].items() if not n.startswith("q_")}
     return {"out": str(out), "report_json": str(report_json), "report_md": str(report_md), "figures": files,
             "mcap_log": stages["simulate"]["log"], "cg_accel_rms_g": cg, "cg_accel_rms_uncoupled_g": cg0,
             "rms_check_within": checks}
@@ -422,7 +437,7 @@ def human_run(r: dict[str, Any]) -> str:
         f"report:  {r['report_md']} (and {r['report_json']})",
         f"plots:   {len(r['figures'])} files in {_folder_of(r['figures'])}",
         f"MCAP log: {r['mcap_log']}",
-        "rms check (time vs PSD, 95 % interval): " + ", ".join(
+        "rms check (record vs frequency domain and vs fitted model, 95 % interval): " + ", ".join(
             f"{n} {'ok' if v else 'OUTSIDE'}" for n, v in r["rms_check_within"].items()),
         f"CG acceleration rms per unit sigma_w: {r['cg_accel_rms_g']:.5f} g coupled, "
         f"{r['cg_accel_rms_uncoupled_g']:.5f} g without wing-tail interference",

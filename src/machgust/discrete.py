@@ -20,6 +20,7 @@ import hashlib
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.linalg import matrix_balance
 
 from .errors import InputError
 
@@ -241,11 +242,16 @@ def modal_form(model: DiscreteModel) -> ModalForm | None:
     if cached is not None and cached[0] == key:
         return cached[1]
     a = model.a
-    lam, v = np.linalg.eig(a)
+    # Diagonalise the balanced matrix (a diagonal similarity by powers of 2, exact): its eigenvectors
+    # are better conditioned, and computed more accurately, than those of A as it stands.
+    a_bal, (scale, _) = matrix_balance(a, permute=False, separate=True)
+    lam, v_bal = np.linalg.eig(a_bal)
+    v_bal = v_bal / np.linalg.norm(v_bal, axis=0)
     form = None
-    cond = float(np.linalg.cond(v))
+    cond = float(np.linalg.cond(v_bal))
     if np.isfinite(cond) and cond <= MODAL_MAX_CONDITION:
-        w = np.linalg.inv(v)
+        w = np.linalg.inv(v_bal) / scale[None, :]
+        v = v_bal * scale[:, None]
         real = lam.imag == 0.0  # LAPACK gives the real eigenvalues of a real matrix exactly zero imaginary parts
         upper = lam.imag > 0.0
         rebuilt = np.abs(v @ (lam[:, None] * w) - a).max() <= 1e-10 * max(np.abs(a).max(), 1e-300)

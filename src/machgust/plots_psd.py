@@ -94,3 +94,38 @@ def write_psd_figures(stats: ResponseStats, pairs: Sequence[tuple[str, str]], ou
         paths.append(plot_ellipses(stats, [p for p in pairs if np.all([n in stats.names for n in p])],
                                    d / "ellipses.png"))
     return paths
+
+
+def write_record_psd_figures(stats: ResponseStats, record_y: np.ndarray, output_names: Sequence[str], dt_s: float,
+                             out_dir: str | Path) -> list[Path]:
+    """Write, for each output that ``stats`` (the frequency-domain method) also has, the Welch PSD of
+    the time record ``record_y`` (n_samples, n_outputs in ``output_names`` order, step ``dt_s`` [s])
+    over the frequency-domain PSD, per Hz, into ``out_dir/record_psd_<name>.png``; return the paths."""
+    from scipy.signal import welch
+
+    plt = _pyplot()
+    d = Path(out_dir)
+    d.mkdir(parents=True, exist_ok=True)
+    nper = int(min(record_y.shape[0], 2 ** round(math.log2(max(64.0, 200.0 / dt_s)))))  # ~0.005 Hz bins
+    paths = []
+    f_fd = stats.omega / (2.0 * math.pi)
+    for j, name in enumerate(output_names):
+        if name not in stats.names:
+            continue
+        i = stats.index(name)
+        f, g = welch(record_y[:, j], fs=1.0 / dt_s, nperseg=nper)
+        fig, ax = plt.subplots(figsize=(7.0, 3.2))
+        ax.loglog(f[1:], g[1:], lw=0.8, label=f"record (Welch), rms {np.sqrt(np.mean(record_y[:, j] ** 2)):.4g}")
+        ax.loglog(f_fd, 2.0 * math.pi * stats.psd[:, i], "k", lw=1.2,
+                  label=f"frequency domain, rms {stats.rms[i]:.4g} {stats.units[i]}")
+        ax.set_xlabel("frequency [Hz]")
+        ax.set_ylabel(f"PSD [{stats.units[i]}²/Hz]")
+        ax.set_title(name)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        path = d / f"record_psd_{name}.png"
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+        paths.append(path)
+    return paths

@@ -268,12 +268,16 @@ def _errors(q: np.ndarray, q_fit: np.ndarray, floor: float) -> FitErrors:
     return FitErrors(_readonly(rel.max(axis=0)), float(rel.max()), float(np.sqrt(np.mean(rel**2))))
 
 
-def _poly_code(no_a2: np.ndarray, no_a1) -> np.ndarray:
-    """Return per column how many of (A1, A2) are fitted: 2, 1 (``no_a2``) or 0 (``no_a1``)."""
+def _poly_code(no_a2: np.ndarray, no_a1, proper=None) -> np.ndarray:
+    """Return per column how many of (A1, A2) are fitted: 2, 1 (``no_a2``) or 0 (``no_a1``); −1 for the
+    ``proper`` columns (no A1, A2 and Q(p → ∞) = 0: A0 + Σ_j A_{3+j} = 0)."""
     code = np.where(no_a2, 1, 2)
     if no_a1 is not None:
         no_a1 = _check_no_a2(no_a1, no_a2.size)
         code = np.where(no_a1, 0, code)
+    if proper is not None:
+        proper = _check_no_a2(proper, no_a2.size)
+        code = np.where(proper, -1, code)
     return code
 
 
@@ -284,13 +288,15 @@ def _groups(code: np.ndarray) -> list[tuple[np.ndarray, list[int]]]:
     code = np.asarray(code)
     if code.dtype == bool:
         code = np.where(code, 1, 2)
-    return [(code == c, t) for c, t in ((2, [0, 1]), (1, [0]), (0, [])) if np.any(code == c)]
+    return [(code == c, t) for c, t in ((2, [0, 1]), (1, [0]), (0, []), (-1, [])) if np.any(code == c)]
 
 
-def _roger_solve(basis, y, wk, no_a2, n_rows):
+def _roger_solve(basis, y, wk, no_a2, n_rows, a0=None):
     """Least-squares Roger coefficients and k-weighted residuals for all elements at once.
 
-    basis: complex (n_k, 2 + n_lags); y = Q − A0: complex (n_k, n_rows, n_cols).
+    basis: complex (n_k, 2 + n_lags); y = Q − A0: complex (n_k, n_rows, n_cols); ``no_a2``: a
+    :func:`_poly_code`; ``a0`` (n_rows, n_cols) is needed for its proper columns (code −1), whose last
+    lag coefficient is eliminated by Σ_j A_{3+j} = −A0.
     Returns coefficients (2 + n_lags, n_rows, n_cols) and residuals (2 n_k, n_rows, n_cols).
     """
     w2 = np.concatenate([wk, wk])[:, None]
@@ -299,24 +305,34 @@ def _roger_solve(basis, y, wk, no_a2, n_rows):
     coef = np.zeros((basis.shape[1], *y.shape[1:]))
     res = np.empty_like(yy)
     for mask, poly in _groups(no_a2):
-        terms = poly + list(range(2, basis.shape[1]))
-        if not terms:  # nothing to fit for these columns (no A1, A2 and no lag terms asked)
-            res[:, :, mask] = yy[:, :, mask]
-            continue
-        xs = x[:, terms]
-        norm = np.linalg.norm(xs, axis=0)
-        norm[norm == 0] = 1.0
+        cols = np.flatnonzero(mask)
         rhs = yy[:, :, mask].reshape(x.shape[0], -1)
-        c = np.linalg.lstsq(xs / norm, rhs, rcond=None)[0] / norm[:, None]
-        coef[np.ix_(terms, range(n_rows), np.flatnonzero(mask))] = c.reshape(len(terms), n_rows, -1)
-        res[:, :, mask] = (rhs - xs @ c).reshape(x.shape[0], n_rows, -1)
+        terms = poly + list(range(2, basis.shape[1]))
+        proper = bool(np.all(np.asarray(no_a2)[mask] == -1)) and basis.shape[1] > 2
+        if proper:  # Q − A0 + A0 L_n = Σ_{j<n} c_j (L_j − L_n), c_n = −A0 − Σ_{j<n} c_j
+            last = x[:, -1]
+            rhs = rhs + last[:, None] * a0[:, mask].reshape(1, -1)
+            xs = x[:, 2:-1] - last[:, None]
+            terms = list(range(2, basis.shape[1] - 1))
+        else:
+            xs = x[:, terms]
+        if not terms:  # nothing to fit for these columns (no A1, A2 and no lag terms asked)
+            c = np.zeros((0, rhs.shape[1]))
+        else:
+            norm = np.linalg.norm(xs, axis=0)
+            norm[norm == 0] = 1.0
+            c = np.linalg.lstsq(xs / norm, rhs, rcond=None)[0] / norm[:, None]
+            coef[np.ix_(terms, range(n_rows), cols)] = c.reshape(len(terms), n_rows, -1)
+        res[:, :, mask] = (rhs - (xs @ c if terms else 0.0)).reshape(x.shape[0], n_rows, -1)
+        if proper:
+            coef[-1][:, cols] = -a0[:, mask] - coef[2:-1][:, :, cols].sum(axis=0)
     return coef, res
 
 
 def _roger_at(q, k, lags, wk, no_a2):
     a0 = q[0].real
     basis = np.column_stack([_poly_basis(k), _lag_basis(k, lags)])
-    coef, res = _roger_solve(basis, q - a0, wk, no_a2, q.shape[1])
+    coef, res = _roger_solve(basis, q - a0, wk, no_a2, q.shape[1], a0)
     return np.concatenate([a0[None], coef]), res
 
 
@@ -361,6 +377,7 @@ def fit_roger(
     weights: Weights | None = None,
     no_a2=None,
     no_a1=None,
+    proper=None,
     options: FitOptions = FitOptions(),
 ) -> RogerFit:
     """Return the Roger fit of tabulated GAFs.
@@ -382,6 +399,10 @@ def fit_roger(
         Columns fitted with A2 = 0 (gust columns).
     no_a1 : bool (n_cols,), optional
         Columns fitted with A1 = A2 = 0 (gust inputs whose rate is not available in time).
+    proper : bool (n_cols,), optional
+        Columns fitted with A1 = A2 = 0 and A0 + Σ_j A_{3+j} = 0: Q(p) → 0 as p → ∞, so the column
+        falls off beyond the table like 1/p instead of levelling at a feed-through (gust columns:
+        the force of a gust much shorter than the chord vanishes).
     options : FitOptions
     """
     q, k = _check_data(q, k, options)
@@ -393,7 +414,7 @@ def fit_roger(
     if n < 1:
         raise InputError(f"n_lags: {n} must be ≥ 1")
     no_a2 = _check_no_a2(no_a2, q.shape[2])
-    terms = _poly_code(no_a2, no_a1)
+    terms = _poly_code(no_a2, no_a1, proper)
     wk, we = _weight_arrays(weights, q.shape)
     _check_count(k, wk, 2 + n + (n if optimize_lags else 0), f"a Roger fit with {n} lags")
 

@@ -14,10 +14,17 @@ import numpy as np
 
 from .errors import InputError, ModelError
 from .schema import FT
+from .statespace import DEFAULT_LAGS
 
 log = logging.getLogger(__name__)
 
 BEYOND_GAF_WARN = 0.10  # warn when more of an output's time-domain variance lies beyond the GAF table
+
+FIT_METHODS = ("roger", "roger-minimax", "minimum-state")
+
+FIT_RMS_TOLERANCE = 0.02
+"""The time model's stated tolerance on rms against the frequency-domain method (Mach-box GAFs, no
+rational fit): the record's 95 % interval around the frequency-domain rms is widened by it."""
 
 
 @dataclass(frozen=True)
@@ -29,11 +36,14 @@ class TimeModel:
     turbulence: Any
     dt_s: float
     gaf_top_hz: float  # where the GAF table ends: the fit is checked up to here, extrapolated beyond
+    dt_reason: str = "given"
 
 
-def build_time_model(scenario, *, dt_s: float = 0.005, method: str = "roger", n_lags: int = 6,
+def build_time_model(scenario, *, dt_s: float | None = 0.005, method: str = "roger", n_lags: int = DEFAULT_LAGS,
                      n_zones: int | None = None, zone_split: str = "entering") -> TimeModel:
-    """Return the continuous and discrete aeroelastic models of ``scenario`` (needs [structure])."""
+    """Return the continuous and discrete aeroelastic models of ``scenario`` (needs [structure]).
+
+    ``dt_s`` None: the step is chosen from the scenario's band (:func:`machgust.timestep.choose_dt`)."""
     from .aero import aero_from_scenario
     from .gaf import default_k
     from .statespace import GustZones, aero_table, build_state_space, default_zone_count, discretize
@@ -59,24 +69,34 @@ def build_time_model(scenario, *, dt_s: float = 0.005, method: str = "roger", n_
                            n_lags=n_lags)
     if not ss.is_stable():
         worst = ss.poles()[np.argmax(ss.poles().real)]
+        others = " or ".join(f"--method {m}" for m in FIT_METHODS if m != method)
         raise ModelError(f"state space: the fitted model is unstable (pole {worst.real:.3g}{worst.imag:+.3g}i 1/s, "
                          f"{abs(worst.imag) / (2 * math.pi):.3g} Hz) although the aeroelastic roots are checked "
-                         "stable by `machgust psd`; try --lags with one more or one fewer, or --method minimum-state")
+                         f"stable by `machgust psd`; try --lags with one more or one fewer than {n_lags}, or {others}")
     turb = scenario.section("turbulence") or TurbulenceSpec()
     top_hz = float(k[-1]) * fl.velocity_mps / (2 * math.pi * ref.b_ref_m)
-    return TimeModel(ss, discretize(ss, dt_s), turb, float(dt_s), top_hz)
+    reason = "given (--dt-s)"
+    if dt_s is None:
+        from .timestep import choose_dt
+        from .turbulence import turbulence_filter
+
+        kind = "dryden" if turb.spectrum == "dryden" else "von_karman"
+        choice = choose_dt(ss, turbulence_filter(kind, turb.sigma_w_mps, turb.scale_m, fl.velocity_mps))
+        dt_s, reason = choice.dt_s, choice.reason
+    return TimeModel(ss, discretize(ss, dt_s), turb, float(dt_s), top_hz, reason)
 
 
 # --------------------------------------------------------------------------- fit
 
 
 def add_fit_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--method", choices=("roger", "roger-minimax", "minimum-state"), default="roger",
+    p.add_argument("--method", choices=FIT_METHODS, default="roger",
                    help="roger: least squares, shared optimised lags per row group; roger-minimax: each "
                         "generalized-force row near-minimax with its own lags (slower)")
     p.add_argument("--zone-split", choices=("entering", "receiving"), default="entering",
                    help="gust zones by where the gust enters (default) or by where the pressures act")
-    p.add_argument("--lags", type=int, default=6, help="lag roots (Roger) or aerodynamic states (minimum-state)")
+    p.add_argument("--lags", type=int, default=DEFAULT_LAGS,
+                   help="lag roots (Roger) or aerodynamic states (minimum-state)")
     p.add_argument("--zones", type=int, default=None, help="chordwise gust zones (default from k_max)")
     p.add_argument("--compare", action="store_true",
                    help="also fit Roger with 4 lags and the smallest minimum-state fit reaching its error")
@@ -124,7 +144,7 @@ def run_fit(args: argparse.Namespace) -> dict[str, Any]:
     e = fit.errors.element_max
     q = ss.table.q[:, :n_h]
     row_scale = np.abs(q).max(axis=(0, 2))  # the fit is of the rows scaled to their max (fit_aero)
-    q_fit = rfa.evaluate(fit, ss.table.k) * row_scale[None, :, None]
+    q_fit = rfa.evaluate(fit, ss.table.k)[:, :n_h] * row_scale[None, :, None]  # minimum-state: one fit of every row
     e_gaf = gaf_element_errors(q, q_fit, ss.table.k, ss.table.zones.x_ref_m, args.scenario.reference.b_ref_m, n_h)
     poles = ss.poles()
     return {
@@ -178,7 +198,8 @@ def human_fit(r: dict[str, Any]) -> str:
 
 def add_simulate_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration-s", type=float, default=300.0, help="record length [s]")
-    p.add_argument("--dt-s", type=float, default=0.005, help="time step [s]")
+    p.add_argument("--dt-s", type=float, default=None,
+                   help="time step [s] (default: chosen from the scenario's band; with --gust-csv its step)")
     p.add_argument("--seed", type=int, default=0, help="seed of the numpy Generator (same seed, same bits)")
     p.add_argument("--gust-csv", default=None, help="gust time history, columns t_s,w_mps (instead of turbulence)")
     p.add_argument("--discrete-gust", default=None, metavar="H_FT",
@@ -236,6 +257,12 @@ def _warn_beyond_gaf(tm: TimeModel, names, beyond: np.ndarray) -> None:
 
 
 def run_simulate(args: argparse.Namespace) -> dict[str, Any]:
+    """Return the ``simulate`` command's result (see the README for its keys)."""
+    return simulate_with_record(args)[0]
+
+
+def simulate_with_record(args: argparse.Namespace) -> tuple[dict[str, Any], Any]:
+    """Return (``simulate``'s result, the :class:`machgust.timeseries.Record` it computed)."""
     from .timeseries import joint_system, rms_interval, simulate_turbulence, stationary_rms, statistical_bandwidth_hz
     from .turbulence import discretize_filter, turbulence_filter
 
@@ -245,21 +272,28 @@ def run_simulate(args: argparse.Namespace) -> dict[str, Any]:
         raise InputError("--gust-csv and --discrete-gust: give one of them")
     sc = args.scenario
     t0 = time.perf_counter()
-    tm = build_time_model(sc, dt_s=args.dt_s)
+    dt_s = args.dt_s
+    gust = None
+    if args.gust_csv:
+        from .gusts import read_gust_csv
+
+        gust = read_gust_csv(args.gust_csv)
+        dt_s = float(gust[0][1] - gust[0][0]) if dt_s is None else dt_s
+    tm = build_time_model(sc, dt_s=dt_s)
     dm = tm.discrete
     names = dm.output_names
-    result: dict[str, Any] = {"dt_s": dm.dt_s, "seed": args.seed, "model_sha256": dm.digest()}
+    reason = "the step of --gust-csv" if args.gust_csv and args.dt_s is None else tm.dt_reason
+    result: dict[str, Any] = {"dt_s": dm.dt_s, "dt_reason": reason, "seed": args.seed, "model_sha256": dm.digest()}
     if args.discrete_gust:
         gusts, record, starts = _discrete_gusts(tm, sc, args.discrete_gust)
         result.update(gusts)
         result["log"] = _log(args, sc, dm, record, "discrete-gust", segment_starts=starts)
         result["wall_s"] = time.perf_counter() - t0
-        return result
+        return result, record
     if args.gust_csv:
         from .discrete import Stepper
-        from .gusts import read_gust_csv
 
-        t, w = read_gust_csv(args.gust_csv)
+        t, w = gust
         if abs((t[1] - t[0]) - dm.dt_s) > 1e-9 * dm.dt_s:
             raise InputError(f"--gust-csv: its step {t[1] - t[0]:g} s differs from --dt-s {dm.dt_s:g} s")
         y = Stepper(dm).run(w)
@@ -269,9 +303,10 @@ def run_simulate(args: argparse.Namespace) -> dict[str, Any]:
         _write_csv(args.output_csv, t, w, y, names)
         from .timeseries import Record
 
-        result["log"] = _log(args, sc, dm, Record(np.arange(w.size) * dm.dt_s, w, y), "gust-csv")
+        record = Record(np.arange(w.size) * dm.dt_s, w, y)
+        result["log"] = _log(args, sc, dm, record, "gust-csv")
         result["wall_s"] = time.perf_counter() - t0
-        return result
+        return result, record
     turb = tm.turbulence
     n = int(round(args.duration_s / dm.dt_s))
     rng = np.random.default_rng(args.seed)
@@ -308,6 +343,8 @@ def run_simulate(args: argparse.Namespace) -> dict[str, Any]:
     t_sim = time.perf_counter() - t_sim
     rms_t = np.sqrt(np.mean(rec.y**2, axis=0))
     lo, hi = rms_interval(rms_p, band, n * dm.dt_s)
+    fd = frequency_domain_check(getattr(args, "frequency_domain", None) or _psd_of(sc), names, rms_t, band,
+                                n * dm.dt_s)
     result.update({
         "samples": n,
         "sigma_w_mps": turb.sigma_w_mps, "scale_m": turb.scale_m, "spectrum": turb.spectrum,
@@ -317,7 +354,7 @@ def run_simulate(args: argparse.Namespace) -> dict[str, Any]:
             nm: {"unit": u, "rms_time": float(rms_t[i]), "rms_psd": float(rms_p[i]), "rms_psd_exact": float(rms_e[i]),
                  "ratio": float(rms_t[i] / rms_p[i]) if rms_p[i] > 0 else None,
                  "ci95": [float(lo[i]), float(hi[i])], "within": bool(lo[i] <= rms_t[i] <= hi[i]),
-                 "peak": float(np.abs(rec.y[:, i]).max()), "beyond_gaf_fraction": float(beyond[i])}
+                 "peak": float(np.abs(rec.y[:, i]).max()), "beyond_gaf_fraction": float(beyond[i]), **fd.get(nm, {})}
             for i, (nm, u) in enumerate(zip(names, dm.output_units, strict=True))
         },
         "gaf_top_hz": tm.gaf_top_hz,
@@ -327,7 +364,37 @@ def run_simulate(args: argparse.Namespace) -> dict[str, Any]:
     result["log"] = _log(args, sc, dm, rec, "turbulence", x0=x0_log, w_history=hist,
                          extra={"rms_psd": {nm: float(rms_p[i]) for i, nm in enumerate(names)}})
     result["wall_s"] = time.perf_counter() - t0
-    return result
+    return result, rec
+
+
+def _psd_of(sc):
+    from .psd_cli import analyse_psd
+
+    return analyse_psd(sc)
+
+
+def frequency_domain_check(psd, names, rms_time: np.ndarray, bandwidth_hz: np.ndarray, duration_s: float,
+                           tolerance: float = FIT_RMS_TOLERANCE) -> dict[str, dict[str, Any]]:
+    """Return, per output that ``psd`` (a :class:`machgust.psd_cli.PsdAnalysis` of the same scenario)
+    also computes, the record's rms against the frequency-domain rms: ``rms_frequency_domain`` (exactly
+    the psd value), ``ratio_frequency_domain`` and ``within_frequency_domain`` (the record's rms inside
+    its 95 % interval around the frequency-domain rms, widened by ``tolerance``, the fit's stated rms
+    tolerance)."""
+    from .timeseries import rms_interval
+
+    fd_rms = dict(zip(psd.stats.names, np.asarray(psd.stats.rms, float), strict=True))
+    out = {}
+    for i, nm in enumerate(names):
+        if nm not in fd_rms:
+            continue
+        ref = float(fd_rms[nm])
+        lo, hi = rms_interval(np.array([ref]), np.asarray(bandwidth_hz)[i : i + 1], duration_s)
+        lo, hi = float(lo[0]) * (1.0 - tolerance), float(hi[0]) * (1.0 + tolerance)
+        out[nm] = {"rms_frequency_domain": ref,
+                   "ratio_frequency_domain": float(rms_time[i] / ref) if ref > 0 else None,
+                   "ci95_frequency_domain": [lo, hi],
+                   "within_frequency_domain": bool(lo <= rms_time[i] <= hi)}
+    return out
 
 
 def _discrete_gusts(tm: TimeModel, sc, spec: str) -> dict[str, Any]:
@@ -383,12 +450,19 @@ def human_simulate(r: dict[str, Any]) -> str:
         return "\n".join(lines)
     lines = [f"{r['samples']} samples at dt {r['dt_s']} s, seed {r['seed']}, wall {r['wall_s']:.2f} s"]
     if "sigma_w_mps" in r:
-        lines.append(f"{'output':24s} {'unit':5s} {'rms time':>11s} {'rms psd':>11s} {'ratio':>7s} "
-                     f"{'95% interval':>25s} ok   {'rms exact vK':>12s}")
+        lines.append("rms: frequency domain (Mach-box GAFs, `machgust psd`), fitted model (this filter and dt), "
+                     "record; ok = the record inside its 95 % interval (frequency domain: widened by the fit's "
+                     f"{100 * FIT_RMS_TOLERANCE:g} %)")
+        lines.append(f"{'output':24s} {'unit':5s} {'freq domain':>11s} {'model':>11s} {'record':>11s} "
+                     f"{'rec/fd':>7s} ok   {'rec/model':>9s} ok")
         for n, o in r["outputs"].items():
             if n.startswith("q_"):
                 continue
-            lines.append(f"{n:24s} {o['unit']:5s} {o['rms_time']:11.5g} {o['rms_psd']:11.5g} {o['ratio']:7.4f} "
-                         f"[{o['ci95'][0]:11.5g}, {o['ci95'][1]:11.5g}] {'yes' if o['within'] else 'NO '}  "
-                         f"{o['rms_psd_exact']:12.5g}")
+            fd = o.get("rms_frequency_domain")
+            fd_text = (f"{fd:11.5g} {'':11s}" if fd is None else f"{fd:11.5g}")
+            fd_ok = "   " if fd is None else ("yes" if o["within_frequency_domain"] else "NO ")
+            ratio_fd = o.get("ratio_frequency_domain")
+            lines.append(f"{n:24s} {o['unit']:5s} {fd_text} {o['rms_psd']:11.5g} {o['rms_time']:11.5g} "
+                         f"{(ratio_fd if ratio_fd is not None else float('nan')):7.4f} {fd_ok}  "
+                         f"{o['ratio']:9.4f} {'yes' if o['within'] else 'NO'}")
     return "\n".join(lines)

@@ -34,6 +34,16 @@ from .frequency import G0_MPS2
 from .gaf import modal_shapes
 from .loads import _station_weights, default_pilot_x_m
 
+#: Lag roots of the time model's Roger fits (each row group): with gust columns that fall off
+#: beyond the table (``proper``) and lags kept apart, 8 reach 1 % of every element's max on the
+#: shipped scenarios where 6 reached 4–6 %.
+DEFAULT_LAGS = 8
+
+#: Optimised Roger lags of the time model stay at least 1.3× apart: clustered lags make nearly
+#: collinear terms whose large, opposite coefficients cancel (a realisation whose rounding, and the
+#: stationary covariance of its states, lose many digits).
+LAG_OPTIONS = rfa.FitOptions(min_lag_ratio=1.3)
+
 
 @dataclass(frozen=True)
 class GustZones:
@@ -245,7 +255,7 @@ class FittedAero:
 
 
 def fit_aero(table: AeroTable, *, b_ref_m: float, velocity_mps: float, method: str = "roger",
-             n_lags: int = 6) -> FittedAero:
+             n_lags: int = DEFAULT_LAGS) -> FittedAero:
     """Return the rational fit of ``table`` in time-domain form (see the module docstring)."""
     n_h, n_z = table.n_modes, table.zones.x_ref_m.size
     q = table.q
@@ -264,7 +274,10 @@ def fit_aero(table: AeroTable, *, b_ref_m: float, velocity_mps: float, method: s
         # roger-minimax: the generalized forces row by row (near-minimax, own lags); the load rows by
         # least squares (they feed no dynamics).
         how = "roger" if method == "roger-minimax" and rows[0] >= n_h else method
-        fit, part = _fit_rows(qn[:, rows], table.k, zone_cols, how, n_lags, b_ref_m, velocity_mps)
+        # Gust columns that fall off beyond the table go with the default Roger fit; the minimax rows
+        # keep their feed-through, and their load rows too, so that loads and forces stay consistent.
+        fit, part = _fit_rows(qn[:, rows], table.k, zone_cols, how, n_lags, b_ref_m, velocity_mps,
+                              proper=method == "roger")
         fits.append(fit)
         parts.append((rows, part))
     aero = _stack_rows(parts, q.shape[1], q.shape[2])
@@ -292,7 +305,7 @@ def gaf_element_errors(q: np.ndarray, q_fit: np.ndarray, k: np.ndarray, x_ref_m:
 
 
 def build_state_space(model, table: AeroTable, *, b_ref_m: float, velocity_mps: float, method: str = "roger",
-                      n_lags: int = 6, pilot_x_m: float | None = None) -> StateSpaceModel:
+                      n_lags: int = DEFAULT_LAGS, pilot_x_m: float | None = None) -> StateSpaceModel:
     """Fit ``table`` and assemble the continuous free-flying model (see the module docstring)."""
     fa = fit_aero(table, b_ref_m=b_ref_m, velocity_mps=velocity_mps, method=method, n_lags=n_lags)
     return assemble_free(model, table, fa, b_ref_m=b_ref_m, velocity_mps=velocity_mps, pilot_x_m=pilot_x_m)
@@ -373,34 +386,47 @@ def assemble_free(model, table: AeroTable, fa: FittedAero, *, b_ref_m: float, ve
                            table.zones.delays_s(velocity_mps), float(velocity_mps), fit, table, fa)
 
 
+#: Decay rate given to the neutral flight-path mode [U/b_ref].
+FLIGHT_PATH_DECAY = 0.01
+
+
 def _settle_flight_path_mode(a: np.ndarray, u_over_b: float) -> np.ndarray:
-    """Return A with its neutral flight-path mode given a slow decay, −1e-4·U/b.
+    """Return A with its neutral flight-path mode given a decay of −FLIGHT_PATH_DECAY·U/b.
 
     Without gravity and speed changes, a climb at constant angle of attack (pitch and plunge
     velocity together) carries no aerodynamic force: the free airplane has an exact zero
     eigenvalue there, which the rational fit leaves at ±(tiny). A stationary record needs it
-    strictly stable; it drives no force, so settling it over 10⁴ b/U changes no load or acceleration.
+    strictly stable. The change is a rank-one update along the mode (A + δ v wᵀ with its right and
+    left eigenvectors), which leaves every other mode as it was; the mode drives no force, so its
+    rate changes no load or acceleration. It is settled over 100 b/U rather than slower because its
+    stationary variance grows like 1/rate: a slower rate only lets the rounding of that huge
+    variance leak into the stationary rms of the loads.
     """
     lam, v = np.linalg.eig(a)
-    tiny = 1e-4 * u_over_b
-    idx = np.flatnonzero((np.abs(lam) < tiny) & (np.abs(lam.imag) < 1e-12 * u_over_b))
-    if idx.size == 0:
+    # The fits leave it within ~1e-3 U/b of 0 (minimum-state the farthest); nothing else of the free
+    # airplane is that slow (the slowest aerodynamic lag is ~U/b, the short period oscillates).
+    tiny = 0.5 * FLIGHT_PATH_DECAY * u_over_b
+    rate = FLIGHT_PATH_DECAY * u_over_b
+    real = np.flatnonzero((np.abs(lam) < tiny) & (np.abs(lam.imag) < 1e-12 * u_over_b))
+    if real.size == 0:
         return a
+    idx = real[np.argsort(np.abs(lam[real]))[:1]]
     w = np.linalg.inv(v)
     out = a.copy()
     for i in idx:
-        if lam[i].real < -0.5 * tiny:
-            continue
-        out += np.real(np.outer(v[:, i], w[i]) * (-tiny - lam[i]))
+        out += np.real(np.outer(v[:, i], w[i]) * (-rate - lam[i]))
     return out
 
 
-def _fit_rows(qn, k, zone_cols, method, n_lags, b_ref_m, velocity_mps):
-    """Return (fit, AeroStateSpace) of the rows ``qn`` (A1 = A2 = 0 on the zone columns)."""
+def _fit_rows(qn, k, zone_cols, method, n_lags, b_ref_m, velocity_mps, *, proper: bool = True):
+    """Return (fit, AeroStateSpace) of the rows ``qn`` (A1 = A2 = 0 on the zone columns; with
+    ``proper`` (Roger) the zone columns also fall off beyond the table, Q(p → ∞) = 0, and the lags
+    stay apart, :data:`LAG_OPTIONS`)."""
     weights = rfa.Weights(per_element=rfa.relative_element_weights(qn))
     if method == "roger":
         fit = rfa.fit_roger(qn, k, n_lags=n_lags, optimize_lags=True, weights=weights,
-                            no_a2=zone_cols, no_a1=zone_cols)
+                            options=LAG_OPTIONS if proper else rfa.FitOptions(),
+                            no_a2=zone_cols, no_a1=zone_cols, proper=zone_cols if proper else None)
         return fit, rfa_time.roger_state_space(fit, b_ref_m, velocity_mps)
     if method == "roger-minimax":
         fit = rfa.fit_roger_minimax(qn, k, n_lags=n_lags, no_a2=zone_cols, no_a1=zone_cols)
@@ -441,8 +467,17 @@ def _inertial_rows(model, load_names) -> np.ndarray:
 
 
 def discretize(ss: StateSpaceModel, dt_s: float, *, other_inputs: tuple[tuple[str, str], ...] = ()) -> DiscreteModel:
-    """Return the zero-order-hold discrete model at step ``dt_s`` with its zone delays in samples;
-    ``other_inputs`` names the (name, unit) of inputs after the zones (the co-simulation block's)."""
+    """Return the zero-order-hold discrete model at step ``dt_s``, the zone delays applied exactly.
+
+    The gust samples w[n] are held over each step; zone z sees that held signal delayed by its
+    τ_z = (m + f)·dt (modified z-transform): over [t_n, t_n+1) it reads w[n − m − 1] for the first
+    f·dt and w[n − m] for the rest, so x[n+1] = Φ x[n] + e^{A(1−f)dt}Γ(f dt) B_z w[n−m−1] +
+    Γ((1−f)dt) B_z w[n−m] with Γ(h) = ∫₀ʰ e^{Aσ}dσ. The discrete model therefore has two inputs per
+    zone with a fractional delay (whole-sample delays m and m + 1, one input when f = 0); the
+    feed-through reads the zone's gust at t_n, interpolated linearly between the two. Nothing is
+    rounded to whole samples. ``other_inputs`` names the (name, unit) of inputs after the zones (the
+    co-simulation block's), held without delay.
+    """
     if not (math.isfinite(dt_s) and dt_s > 0):
         raise InputError(f"--dt-s: {dt_s} must be a positive step [s]")
     # ZOH discretisation is exact for any dt; what dt must resolve is the oscillatory modes (an
@@ -455,16 +490,44 @@ def discretize(ss: StateSpaceModel, dt_s: float, *, other_inputs: tuple[tuple[st
         raise ModelError(f"--dt-s: {dt_s:g} s is too coarse for the model's fastest oscillatory pole "
                          f"({w_max / (2 * math.pi):.3g} Hz); use dt ≤ {math.pi / (2 * w_max):.3g} s")
     n_x, n_u = ss.b.shape
-    aug = np.zeros((n_x + n_u, n_x + n_u))
-    aug[:n_x, :n_x] = ss.a * dt_s
-    aug[:n_x, n_x:] = ss.b * dt_s
-    e = expm(aug)
+    n_z = ss.zone_delays_s.size
+    delay = ss.zone_delays_s / dt_s
+    whole = np.floor(delay + 1e-9)
+    frac = np.where(delay - whole > 1e-9, delay - whole, 0.0)
+    phi = _zoh(ss.a, np.eye(n_x), 1.0, dt_s)[0]
+    taps_b, taps_d, taps_m = [], [], []
+    for z in range(n_z):
+        bz, dz, f = ss.b[:, z], ss.d[:, z], float(frac[z])
+        if f == 0.0:
+            taps_b.append(_zoh(ss.a, bz[:, None], 1.0, dt_s)[1][:, 0])
+            taps_d.append(dz)
+            taps_m.append(whole[z])
+            continue
+        late = _zoh(ss.a, bz[:, None], 1.0 - f, dt_s)[1][:, 0]
+        e_late, g_early = _zoh(ss.a, bz[:, None], f, dt_s)[0:2]
+        taps_b += [late, _zoh(ss.a, np.eye(n_x), 1.0 - f, dt_s)[0] @ g_early[:, 0]]
+        taps_d += [(1.0 - f) * dz, f * dz]
+        taps_m += [whole[z], whole[z] + 1.0]
+    other_b = _zoh(ss.a, ss.b[:, n_z:], 1.0, dt_s)[1] if n_u > n_z else np.zeros((n_x, 0))
     return DiscreteModel(
-        dt_s=float(dt_s), a=e[:n_x, :n_x].copy(), b=e[:n_x, n_x:].copy(), c=ss.c.copy(), d=ss.d.copy(),
-        zone_delay_samples=ss.zone_delays_s / dt_s,
+        dt_s=float(dt_s), a=phi, b=np.hstack([np.array(taps_b).reshape(-1, n_x).T, other_b]),
+        c=ss.c.copy(), d=np.hstack([np.array(taps_d).reshape(-1, ss.d.shape[0]).T, ss.d[:, n_z:]]),
+        zone_delay_samples=np.array(taps_m, float),
         input_names=("w_gust_mps", *(n for n, _ in other_inputs)), input_units=("m/s", *(u for _, u in other_inputs)),
         output_names=ss.output_names, output_units=ss.output_units, state_names=ss.state_names,
     )
+
+
+def _zoh(a: np.ndarray, b: np.ndarray, fraction: float, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Return (e^{A h}, Γ(h) B) for h = fraction·dt, Γ(h) = ∫₀ʰ e^{Aσ}dσ (one exponential of the
+    augmented matrix [[A, B], [0, 0]]·h)."""
+    n_x, n_u = b.shape
+    aug = np.zeros((n_x + n_u, n_x + n_u))
+    h = fraction * dt_s
+    aug[:n_x, :n_x] = a * h
+    aug[:n_x, n_x:] = b * h
+    e = expm(aug)
+    return e[:n_x, :n_x].copy(), e[:n_x, n_x:].copy()
 
 
 COSIM_INPUTS = ("theta_rad", "hdot_mps", "q_radps", "hddot_mps2", "qdot_radps2")

@@ -1,0 +1,125 @@
+"""The time-domain model against the frequency-domain method on the shipped scenarios: the discrete
+model against the continuous one (at the default step), both against `machgust psd`, and the rms
+check every `simulate` run reports.
+
+Nothing here is compared with frozen numbers: each check compares two methods on whatever grid the
+scenario asks for.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from machgust.cli import main
+from machgust.psd_cli import analyse_psd
+from machgust.scenario import load_scenario
+from machgust.simulate_cli import FIT_RMS_TOLERANCE, build_time_model
+from machgust.timeseries import joint_system, stationary_rms
+from machgust.turbulence import discretize_filter, turbulence_filter
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = {"sst": ROOT / "scenarios" / "sst_m27.toml", "seed": ROOT / "scenarios" / "seed_wing_tail_m25.toml"}
+
+
+@pytest.fixture(scope="module", params=sorted(SCENARIOS))
+def case(request):
+    sc = load_scenario(SCENARIOS[request.param])
+    tm = build_time_model(sc, dt_s=None)
+    turb = tm.turbulence
+    filt = turbulence_filter("von_karman", turb.sigma_w_mps, turb.scale_m, sc.flight.velocity_mps)
+    return sc, tm, filt
+
+
+def _continuous_rms_by_solve(ss, filt) -> np.ndarray:
+    """The continuous model's rms under the filter, by solving (iωI − A) at each frequency (not the
+    eigen-decomposition the step choice uses), trapezoid on its own geometric grid."""
+    omega = np.geomspace(1e-4, 1e3 * np.abs(ss.poles()).max(), 12_000)
+    g = np.abs(ss.frequency_response(omega)) ** 2 * filt.psd(omega)[:, None]
+    return np.sqrt(np.trapezoid(g, omega, axis=0))
+
+
+def test_discrete_stationary_rms_within_1pct_of_the_continuous_model_at_the_default_step(case):
+    # Exact discrete stationary rms (filter + delay line + model, discrete Lyapunov) against the
+    # continuous model driven by the continuous filter, on every load and acceleration.
+    sc, tm, filt = case
+    ss, dm = tm.continuous, tm.discrete
+    cont = _continuous_rms_by_solve(ss, filt)
+    disc = stationary_rms(joint_system(dm, discretize_filter(filt, dm.dt_s)))
+    for i, name in enumerate(ss.output_names):
+        if name.startswith("q_"):
+            continue
+        assert disc[i] == pytest.approx(cont[i], rel=0.01), (sc.name, name, dm.dt_s)
+
+
+def test_default_step_reason_is_reported(case):
+    _, tm, _ = case
+    assert tm.dt_reason.startswith("the largest of") or tm.dt_reason.startswith("no candidate"), tm.dt_reason
+
+
+def test_simulate_reports_the_frequency_domain_rms(tmp_path, capsys):
+    # rms_frequency_domain is exactly psd's rms of the same scenario; the interval is the record's
+    # 95 % interval around it, widened by the fit's stated tolerance.
+    path = SCENARIOS["seed"]
+    assert main(["simulate", str(path), "--duration-s", "20", "--seed", "3", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["dt_s"] > 0 and isinstance(r["dt_reason"], str) and r["dt_reason"]
+    psd = analyse_psd(load_scenario(path))
+    for name, rms in zip(psd.stats.names, psd.stats.rms, strict=True):
+        o = r["outputs"][name]
+        assert o["rms_frequency_domain"] == float(rms)
+        assert o["ratio_frequency_domain"] == pytest.approx(o["rms_time"] / float(rms), rel=1e-12)
+        lo, hi = o["ci95_frequency_domain"]
+        assert lo < float(rms) * (1 - FIT_RMS_TOLERANCE) < float(rms) * (1 + FIT_RMS_TOLERANCE) < hi
+        assert o["within_frequency_domain"] == bool(lo <= o["rms_time"] <= hi)
+    assert all(not n.startswith("q_") or "rms_frequency_domain" not in o for n, o in r["outputs"].items())
+
+
+def test_fit_error_message_never_suggests_the_method_used(monkeypatch):
+    # An unstable fit names the other methods, not the one that was just used.
+    from machgust import statespace
+    from machgust.errors import ModelError
+
+    monkeypatch.setattr(statespace.StateSpaceModel, "is_stable", lambda self: False)
+    with pytest.raises(ModelError) as exc:
+        build_time_model(load_scenario(SCENARIOS["seed"]), method="minimum-state")
+    msg = str(exc.value)
+    assert "--method minimum-state" not in msg and "--method roger" in msg, msg
+
+
+_BAND_NOT_COVERED = pytest.mark.xfail(
+    strict=True, reason="the GAF table does not yet cover the band: above it the fitted model is an unchecked "
+    "extrapolation (measured: SST pivot bending +14 %, tail-root torque +18 %; seed tail-root torque +15 %)")
+
+
+@pytest.fixture(scope="module")
+def psd_of():
+    cache = {}
+
+    def get(sc):
+        if sc.name not in cache:
+            cache[sc.name] = analyse_psd(sc)
+        return cache[sc.name]
+
+    return get
+
+
+@_BAND_NOT_COVERED
+def test_continuous_and_discrete_rms_within_2pct_of_psd(case, psd_of):
+    sc, tm, filt = case
+    a = psd_of(sc)
+    cont = _continuous_rms_by_solve(tm.continuous, filt)
+    disc = stationary_rms(joint_system(tm.discrete, discretize_filter(filt, tm.dt_s)))
+    for name, ref in zip(a.stats.names, a.stats.rms, strict=True):
+        i = tm.continuous.output_names.index(name)
+        assert cont[i] == pytest.approx(ref, rel=0.02), (sc.name, name, "continuous")
+        assert disc[i] == pytest.approx(ref, rel=0.02), (sc.name, name, "discrete")
+
+
+@pytest.mark.parametrize("which", [pytest.param("sst", marks=_BAND_NOT_COVERED), "seed"])
+def test_psd_table_leaves_under_half_a_percent_of_rms_beyond_it(which, psd_of):
+    a = psd_of(load_scenario(SCENARIOS[which]))
+    assert np.all(np.asarray(a.truncation) < 0.005), dict(zip(a.stats.names, a.truncation, strict=True))
