@@ -123,3 +123,40 @@ def test_continuous_and_discrete_rms_within_2pct_of_psd(case, psd_of):
 def test_psd_table_leaves_under_half_a_percent_of_rms_beyond_it(which, psd_of):
     a = psd_of(load_scenario(SCENARIOS[which]))
     assert np.all(np.asarray(a.truncation) < 0.005), dict(zip(a.stats.names, a.truncation, strict=True))
+
+
+def test_zone_delays_are_exact_on_the_held_samples():
+    # The discrete model (two whole-sample inputs per fractional zone delay) against the same
+    # continuous model on a grid 4× finer, where the delayed held gust is piecewise constant on the
+    # fine steps (delays on multiples of dt/4): equal to rounding.
+    from machgust.discrete import Stepper
+    from machgust.statespace import StateSpaceModel, _zoh, discretize
+
+    rng = np.random.default_rng(2)
+    n_x, dt = 6, 0.01
+    a = rng.standard_normal((n_x, n_x)) - 4.0 * np.eye(n_x)
+    b, c, d = rng.standard_normal((n_x, 3)), rng.standard_normal((2, n_x)), rng.standard_normal((2, 3))
+    delays = np.array([0.25, 1.5, 3.0]) * dt
+    ss = StateSpaceModel(a, b, c, d, tuple(f"x{i}" for i in range(n_x)), ("y0", "y1"), ("-", "-"), delays, 1.0,
+                         None, None)
+    w = rng.standard_normal(200)
+    y = Stepper(discretize(ss, dt)).run(w)
+    fine = 4
+    phi, gam = _zoh(a, b, 1.0 / fine, dt)
+    x = np.zeros(n_x)
+    ref = np.empty_like(y)
+    for n in range(w.size):
+        for s in range(fine):
+            t = n * dt + s * dt / fine
+            idx = np.floor((t - delays) / dt + 1e-9).astype(int)  # the held sample each zone sees
+            u = np.where(idx >= 0, w[np.clip(idx, 0, None)], 0.0)
+            if s == 0:
+                # feed-through: the zone's gust at t_n, linear between the two samples it lies between
+                pos = (t - delays) / dt
+                lo = np.floor(pos + 1e-9).astype(int)
+                fr = pos - lo
+                val = lambda i: np.where(i >= 0, w[np.clip(i, 0, None)], 0.0)  # noqa: E731
+                wz = (1.0 - fr) * val(lo) + fr * val(lo + 1)
+                ref[n] = c @ x + d @ wz
+            x = phi @ x + gam @ u
+    np.testing.assert_allclose(y, ref, rtol=0, atol=1e-12 * np.abs(ref).max())

@@ -387,25 +387,24 @@ def assemble_free(model, table: AeroTable, fa: FittedAero, *, b_ref_m: float, ve
 
 
 #: Decay rate given to the neutral flight-path mode [U/b_ref].
-FLIGHT_PATH_DECAY = 0.01
+FLIGHT_PATH_DECAY = 1e-4
 
 
 def _settle_flight_path_mode(a: np.ndarray, u_over_b: float) -> np.ndarray:
-    """Return A with its neutral flight-path mode given a decay of −FLIGHT_PATH_DECAY·U/b.
+    """Return A with its neutral flight-path mode given a slow decay, −FLIGHT_PATH_DECAY·U/b.
 
     Without gravity and speed changes, a climb at constant angle of attack (pitch and plunge
     velocity together) carries no aerodynamic force: the free airplane has an exact zero
-    eigenvalue there, which the rational fit leaves at ±(tiny). A stationary record needs it
-    strictly stable. The change is a rank-one update along the mode (A + δ v wᵀ with its right and
-    left eigenvectors), which leaves every other mode as it was; the mode drives no force, so its
-    rate changes no load or acceleration. It is settled over 100 b/U rather than slower because its
-    stationary variance grows like 1/rate: a slower rate only lets the rounding of that huge
-    variance leak into the stationary rms of the loads.
+    eigenvalue there, which the rational fit leaves near 0 (Roger within ~1e-4 U/b, minimum-state
+    up to ~1.5e-3 U/b, either sign). A stationary record needs it strictly stable. The change is a
+    rank-one update along the mode (A + δ v wᵀ with its right and left eigenvectors), which leaves
+    every other mode as it was; settling it over 10⁴ b/U changes no load or acceleration (a faster
+    decay would: it acts on the rigid-body states as a force the aerodynamics do not carry).
     """
     lam, v = np.linalg.eig(a)
-    # The fits leave it within ~1e-3 U/b of 0 (minimum-state the farthest); nothing else of the free
-    # airplane is that slow (the slowest aerodynamic lag is ~U/b, the short period oscillates).
-    tiny = 0.5 * FLIGHT_PATH_DECAY * u_over_b
+    # Nothing else of the free airplane is this slow: the slowest aerodynamic lag is ~U/b and the
+    # short period oscillates.
+    tiny = 5e-3 * u_over_b
     rate = FLIGHT_PATH_DECAY * u_over_b
     real = np.flatnonzero((np.abs(lam) < tiny) & (np.abs(lam.imag) < 1e-12 * u_over_b))
     if real.size == 0:
@@ -494,18 +493,18 @@ def discretize(ss: StateSpaceModel, dt_s: float, *, other_inputs: tuple[tuple[st
     delay = ss.zone_delays_s / dt_s
     whole = np.floor(delay + 1e-9)
     frac = np.where(delay - whole > 1e-9, delay - whole, 0.0)
-    phi = _zoh(ss.a, np.eye(n_x), 1.0, dt_s)[0]
+    phi = _zoh(ss.a, np.zeros((n_x, 0)), 1.0, dt_s)[0]
     taps_b, taps_d, taps_m = [], [], []
     for z in range(n_z):
-        bz, dz, f = ss.b[:, z], ss.d[:, z], float(frac[z])
+        bz, dz, f = ss.b[:, z : z + 1], ss.d[:, z], float(frac[z])
         if f == 0.0:
-            taps_b.append(_zoh(ss.a, bz[:, None], 1.0, dt_s)[1][:, 0])
+            taps_b.append(_zoh(ss.a, bz, 1.0, dt_s)[1][:, 0])
             taps_d.append(dz)
             taps_m.append(whole[z])
             continue
-        late = _zoh(ss.a, bz[:, None], 1.0 - f, dt_s)[1][:, 0]
-        e_late, g_early = _zoh(ss.a, bz[:, None], f, dt_s)[0:2]
-        taps_b += [late, _zoh(ss.a, np.eye(n_x), 1.0 - f, dt_s)[0] @ g_early[:, 0]]
+        phi_late, late = _zoh(ss.a, bz, 1.0 - f, dt_s)
+        early = _zoh(ss.a, bz, f, dt_s)[1]
+        taps_b += [late[:, 0], phi_late @ early[:, 0]]
         taps_d += [(1.0 - f) * dz, f * dz]
         taps_m += [whole[z], whole[z] + 1.0]
     other_b = _zoh(ss.a, ss.b[:, n_z:], 1.0, dt_s)[1] if n_u > n_z else np.zeros((n_x, 0))
