@@ -291,7 +291,9 @@ class BoxGrid:
         corner = self.edge_cut(panels) | self.edge_cut(panels, edge="trailing")
         free = self.side_edge_cut(panels)
         shared = self.side_edge_cut(panels, free_only=False) & ~free  # a strip beside a wing: the run goes on
-        on_wing |= ((free & ~corner) | shared) & (self.wing_fraction(panels) > 0.0)
+        sel = list(range(len(self.panels))) if panels is None else list(panels)
+        several = (self.fraction[:, :, sel] > 0.0).sum(axis=-1) > 1  # a corner inside a run that goes on
+        on_wing |= ((free & (~corner | several)) | shared) & (self.wing_fraction(panels) > 0.0)
         types = np.full((self.n_rows, self.n_cols), IDLE)
         types[on_wing] = WING
         # Wake: off-wing boxes downstream of a wing box in the same column.

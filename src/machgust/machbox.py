@@ -509,7 +509,7 @@ class _EdgeList:
         self.width: list[float] = []
         self.panel: list[int] = []
         self.value: list[np.ndarray] = []
-        self.long_te: dict[int, tuple[float, np.ndarray]] = {}  # column → (t [m], ψ) of long runs
+        self.long_te: dict[tuple[float, int], tuple[float, np.ndarray]] = {}  # (tip y, column) → (t [m], ψ)
 
     def add(self, n: int, x: float, width: float, p: int, value: np.ndarray) -> None:
         self.col.append(n)
@@ -531,13 +531,23 @@ class _EdgeList:
             value = _edge_value(psi[:, n], start, last, xc, x_t, panel, yc[n])
             width = _edge_width(grid, p, n, self.active)
             free = not (start > 0 and self.types[start - 1, n] == WAKE)
-            t_c = _tip_y(grid, p, self.active) - yc[n]
+            if not free and last == start:
+                # One box behind a leading edge inside a wake: linear from that edge's value, not 0.
+                lead = [i for i in range(len(self.col)) if self.col[i] == n and self.width[i] < 0]
+                if lead:
+                    x_l, v_l = self.x[lead[-1]], self.value[lead[-1]]
+                    if xc[last] - x_l > 0.25 * grid.dx:
+                        value = v_l + (x_t - x_l) * (psi[last, n] - v_l) / (xc[last] - x_l)
+                    else:
+                        value = psi[last, n].copy()
+            y_tip = _tip_y(grid, p, self.active)
+            t_c = y_tip - yc[n]
             if free and t_c > 0:
                 x_le = float(grid.panels[grid.panel_of(start, n, sorted(self.active))].x_le(np.array(yc[n])))
                 if x_t - x_le >= _TIP_RUN * grid.dx:
-                    self.long_te[n] = (t_c, value)
+                    self.long_te[(y_tip, n)] = (t_c, value)
                 else:
-                    tip = self._tip_value(n, t_c, width)
+                    tip = self._tip_value(n, y_tip, t_c, width)
                     value = value if tip is None else tip
             self.add(n, x_t, width, p, value)
             out.append((n, x_t, value))
@@ -549,20 +559,22 @@ class _EdgeList:
         grid = self.grid
         m = int(np.argmax(frac_col))
         p = max(self.active, key=lambda q: grid.fraction[m, n, q])
-        t_c = _tip_y(grid, p, self.active) - y
+        y_tip = _tip_y(grid, p, self.active)
+        t_c = y_tip - y
         width = _edge_width(grid, p, n, self.active)
-        value = self._tip_value(n, t_c, width) if t_c > 0 and width > 0 else None
+        value = self._tip_value(n, y_tip, t_c, width) if t_c > 0 and width > 0 else None
         if value is not None:
             self.add(n, float(grid.panels[p].x_te(np.array(y))), width, p, value)
 
-    def _tip_value(self, n: int, t_c: float, width: float) -> np.ndarray | None:
-        """Return the column mean of the tip law fitted to the nearest long columns inboard of n,
-        or None without three of them close by."""
-        refs = [c for c in range(n - 1, max(n - 3 * _TIP_REFS, 0) - 1, -1) if c in self.long_te][:_TIP_REFS]
+    def _tip_value(self, n: int, y_tip: float, t_c: float, width: float) -> np.ndarray | None:
+        """Return the column mean of the tip law fitted to the nearest long columns inboard of n
+        under the same tip, or None without three of them close by."""
+        refs = [(y_tip, c) for c in range(n - 1, max(n - 3 * _TIP_REFS, 0) - 1, -1)
+                if (y_tip, c) in self.long_te][:_TIP_REFS]
         if len(refs) < 3:
             return None
-        t = np.array([self.long_te[c][0] for c in refs])
-        v = np.array([self.long_te[c][1] for c in refs])  # (n_ref, n_up)
+        t = np.array([self.long_te[r][0] for r in refs])
+        v = np.array([self.long_te[r][1] for r in refs])  # (n_ref, n_up)
         r = np.sqrt(t)
         coef = np.linalg.lstsq(np.stack([r, t, t * r], axis=1), v, rcond=None)[0]  # (3, n_up)
         # Mean over the lifting part of the column: ∫ c0·t^½ + c1·t + c2·t^3⁄2 dt / width.
