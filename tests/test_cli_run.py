@@ -21,9 +21,9 @@ def test_run_writes_report_and_figures_in_a_new_folder(tmp_path, capsys):
     report = json.loads(Path(r["report_json"]).read_text())
     assert report["stages"]["psd"]["stable"] is True
     assert set(report["stages"]) == {"aero", "psd", "psd_uncoupled", "grid_check", "simulate"}
-    # The grid verdict: the scenario's 40 boxes against 27, its own values those of the psd stages.
+    # The grid verdict: the scenario's 60 boxes against 40, its own values those of the psd stages.
     grid = report["stages"]["grid_check"]
-    assert grid["boxes"] == [27, 40] and grid["converged"] is r["grid_converged"]
+    assert grid["boxes"] == [40, 60] and grid["converged"] is r["grid_converged"]
     assert grid["worst"] == r["grid_worst"] and grid["worst"]["name"] in grid["outputs"]
     for name, o in report["stages"]["psd"]["outputs"].items():
         assert grid["outputs"][name]["values"][1] == o["rms"]

@@ -40,8 +40,9 @@ from machgust.sweep_cli import (
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ROOT / "scenarios" / "seed_wing_tail_m25.toml"
 
-# 12 coarse PSD cases (~0.25 s each on one thread); M 2.5 at 60,000 ft is unstable at this grid, so the
-# sweep also carries error rows.
+# 12 coarse PSD cases (~0.25 s each on one thread); at −15,000 ft (pressure altitude, dynamic pressure
+# about 2.4 times sea level's at these Mach numbers) the short period is unstable, so the sweep also
+# carries error rows.
 SWEEP_12 = f"""
 base = "{BASE.as_posix()}"
 run = "psd"
@@ -49,7 +50,7 @@ seed = 5
 [grid]
 "aero.chordwise_boxes" = [16]
 "flight.mach" = [2.3, 2.5, 2.7]
-"flight.altitude_ft" = [60000, 65000]
+"flight.altitude_ft" = [-15000, 65000]
 "turbulence.scale_ft" = [2500.0, 5000.0]
 """
 

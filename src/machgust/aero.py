@@ -340,7 +340,7 @@ def _integrate_grid(setup, grid, ks, upwash, shapes, probe_shapes, keep, progres
     probe = np.zeros((ks.size, psh.shape[1], n_up), complex)
     kept = []
     n_span = min(2 * grid.n_cols, grid.n_rows)
-    chunk = max(1, int(_MARCH_BYTES // max(memory_estimate_bytes(grid.n_rows, grid.n_cols, n_up), 1)))
+    chunk = max(1, min(_MARCH_K, int(_MARCH_BYTES // max(memory_estimate_bytes(grid.n_rows, grid.n_cols, n_up), 1))))
     for k0 in range(0, ks.size, chunk):
         block = range(k0, min(ks.size, k0 + chunk))
         coeffs = [influence_coefficients(grid.n_rows, n_span, float(ks[ik]) / setup.b_ref_m * grid.dx / grid.beta**2,
@@ -369,6 +369,9 @@ def _integrate_grid(setup, grid, ks, upwash, shapes, probe_shapes, keep, progres
 
 _MARCH_BYTES = 512 * 2**20
 """Working memory [bytes] one march over several reduced frequencies may take (they go in chunks)."""
+_MARCH_K = 10
+"""Most reduced frequencies in one march: the per-row cost is already shared, and smaller arrays are
+reused by the allocator from case to case instead of being mapped afresh."""
 
 
 def rigid_upwash(x_ref_m: float, c_ref_m: float) -> Upwash:
