@@ -169,6 +169,11 @@ class BoxGrid:
         sel = range(len(self.panels)) if panels is None else panels
         return max(sel, key=lambda q: self.fraction[m, n, q])
 
+    def panels_in_box(self, panels: Sequence[int] | None = None) -> np.ndarray:
+        """Return how many of the given panels (all if None) hold area in each box, int (n_rows, n_cols)."""
+        sel = slice(None) if panels is None else list(panels)
+        return (self.fraction[:, :, sel] > 0.0).sum(axis=-1)
+
     def panel_share(self, chosen: Sequence[bool]) -> np.ndarray:
         """Return the share of each box's lifting area on the ``chosen`` panels (one flag per panel),
         float (n_rows, n_cols) (0 for boxes without lifting area)."""
@@ -291,8 +296,7 @@ class BoxGrid:
         corner = self.edge_cut(panels) | self.edge_cut(panels, edge="trailing")
         free = self.side_edge_cut(panels)
         shared = self.side_edge_cut(panels, free_only=False) & ~free  # a strip beside a wing: the run goes on
-        sel = list(range(len(self.panels))) if panels is None else list(panels)
-        several = (self.fraction[:, :, sel] > 0.0).sum(axis=-1) > 1  # a corner inside a run that goes on
+        several = self.panels_in_box(panels) > 1  # a corner inside a run that goes on
         on_wing |= ((free & (~corner | several)) | shared) & (self.wing_fraction(panels) > 0.0)
         types = np.full((self.n_rows, self.n_cols), IDLE)
         types[on_wing] = WING

@@ -364,12 +364,16 @@ def _march(
     Edge boxes are treated so that the result varies smoothly as an edge moves across the
     lattice instead of jumping when an edge crosses a box centre:
 
-    - a box cut by a leading edge, with nothing upstream of it in its column, gets the strength
-      s = f·w + (1 − f)·u₀, f its area fraction on the wing and u₀ the diaphragm upwash that would
-      make ΔΦ = 0 at its centre; its ΔΦ is then f·ΔΦ_wing, the area average over the box;
-    - a wing box cut by a trailing edge keeps the strength f·w for the boxes downstream, but its
-      own ΔΦ is the point value at its centre (full upwash over the box's forward half), from
-      which the trailing-edge value is extrapolated;
+    - a box of one panel cut by its leading edge or a free side edge gets the strength
+      s = f·w + (1 − f)·u₀, f its area fraction on the wing and u₀ the upwash that would make ΔΦ
+      at its centre 0 (or, inside a wake, the wake's ΔΦ); its ΔΦ is then the area average. A
+      supersonic leading edge with an undisturbed flow ahead carries f·w alone (:class:`_EdgeBoxes`);
+    - a wing box cut by a trailing edge keeps the strength f·w plus its wake part for the boxes
+      downstream, but its own ΔΦ is the point value at its centre (full upwash over the box's
+      forward half), from which the trailing-edge value is extrapolated;
+    - a box column shared by panels whose edges differ stays one run: each panel's edges inside it
+      are edges of their own width, and the part of a box behind another panel's trailing edge
+      carries that panel's wake;
     - near a tip, where the chord spans too few boxes for an extrapolation along the column, the
       trailing-edge ΔΦ follows c₀·√t + c₁·t + c₂·t^{3/2} in the distance t from the tip (√t at a
       subsonic edge, ∝ t at a supersonic one), fitted to the columns inboard and averaged over
@@ -648,9 +652,7 @@ def _edge_boxes(grid: BoxGrid, panels: list[int] | None) -> _EdgeBoxes:
     on_wing = types == WING
     # Edge boxes of one panel only: where two panels share a box (a strip beside a wing, a crank)
     # the box keeps its plain treatment.
-    sel = list(range(len(grid.panels))) if panels is None else list(panels)
-    single = (grid.fraction[:, :, sel] > 0.0).sum(axis=-1) == 1
-    partial = (frac > 0.0) & (frac < 1.0) & single
+    partial = (frac > 0.0) & (frac < 1.0) & (grid.panels_in_box(panels) == 1)
     cut_le = partial & grid.edge_cut(panels)
     # A supersonic leading edge with nothing upstream disturbing the flow ahead of it (not so near
     # a crank behind a subsonic edge, nor behind another surface): the off-wing part carries nothing.
