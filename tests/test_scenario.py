@@ -248,6 +248,7 @@ BAD = [
         r"^aero\.reduced_frequencies\[1\]: -0\.2 is not in \[0, ",
     ),
     (None, "[aero]\nreduced_frequencies = []", r"^aero\.reduced_frequencies: expected at least 1 numbers"),
+    (None, "[aero]\nmax_frequency_hz = 0", r"^aero\.max_frequency_hz: 0 is not in \(0, "),
     (
         None,
         "[gusty]\nsigma = 1",
@@ -300,3 +301,26 @@ def test_an_added_section_is_read_lazily_and_finished(monkeypatch):
     assert sc.section("structure") is None
     with pytest.raises(ScenarioError, match=r"^turbulence\.scale_m: unknown key"):
         parse(BASE + "\n[turbulence]\nsigma_w_mps = 1.5\nscale_m = 3\n")
+
+
+def test_max_frequency_hz_sets_the_top_of_the_gaf_tables():
+    # [aero].max_frequency_hz is where the tables of gaf, psd and the time model end (k = 2π f b_ref/U);
+    # without it, BAND_FACTOR × the highest natural frequency (either at least k = 1).
+    import numpy as np
+
+    from machgust.aero.gaf import BAND_FACTOR, default_k
+    from machgust.pipeline import gafs
+
+    sc = load_scenario(SEED)
+    assert sc.aero.max_frequency_hz is None
+    fl, b = sc.flight, sc.reference.b_ref_m
+    k = default_k(3.0, b, fl.velocity_mps, max_frequency_hz=100.0)
+    assert k[-1] == pytest.approx(2 * np.pi * 100.0 * b / fl.velocity_mps, rel=1e-12)
+    assert default_k(3.0, b, fl.velocity_mps)[-1] == pytest.approx(
+        max(1.0, 2 * np.pi * BAND_FACTOR * 3.0 * b / fl.velocity_mps), rel=1e-12)
+    text = SEED.read_text().replace("[aero]\n", "[aero]\nmax_frequency_hz = 100\n", 1)
+    assert "max_frequency_hz = 100" in text
+    sc100 = parse_scenario(text, name="s", source=str(SEED))
+    assert sc100.aero.max_frequency_hz == 100.0
+    top = gafs(sc100).gaf.k[-1] * fl.velocity_mps / (2 * np.pi * b)
+    assert top == pytest.approx(100.0, rel=1e-12)

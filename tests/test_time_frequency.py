@@ -95,26 +95,34 @@ def test_fit_error_message_never_suggests_the_method_used(monkeypatch, seed_scen
     assert "--method minimum-state" not in msg and "--method roger" in msg, msg
 
 
-_BAND_NOT_COVERED = pytest.mark.xfail(
-    strict=True, reason="the GAF table does not yet cover the band: above it the fitted model is an unchecked "
-    "extrapolation (measured: SST pivot bending +14 %, tail-root torque +18 %; seed tail-root torque +15 %)")
-
-
-@_BAND_NOT_COVERED
+@pytest.mark.xfail(strict=True, reason="the tail-root loads, whose fit grows beyond the band's table (4x the "
+                   "highest mode): SST tail-root torque +33 %, shear +3.3 %, bending +4.0 %; seed tail-root torque "
+                   "+4.7 % (every other output within 1 %)")
 def test_continuous_and_discrete_rms_within_2pct_of_psd(which, case, request):
+    # Every acceleration and load: the time model, continuous and discrete at its own step, against the
+    # frequency-domain rms from the GAFs (no rational fit), both on the table of the scenario's band.
     sc, tm, filt = case
     a = request.getfixturevalue(f"{which}_psd")
     cont = _continuous_rms_by_solve(tm.continuous, filt)
     disc = stationary_rms(joint_system(tm.discrete, discretize_filter(filt, tm.dt_s)))
     for name, ref in zip(a.stats.names, a.stats.rms, strict=True):
         i = tm.continuous.output_names.index(name)
-        assert cont[i] == pytest.approx(ref, rel=0.02), (sc.name, name, "continuous")
-        assert disc[i] == pytest.approx(ref, rel=0.02), (sc.name, name, "discrete")
+        assert cont[i] == pytest.approx(ref, rel=FIT_RMS_TOLERANCE), (sc.name, name, "continuous")
+        assert disc[i] == pytest.approx(ref, rel=FIT_RMS_TOLERANCE), (sc.name, name, "discrete")
 
 
-@pytest.mark.parametrize("which", [pytest.param("sst", marks=_BAND_NOT_COVERED), "seed"])
+@pytest.mark.parametrize("which", ["sst", "seed"])
 def test_psd_table_leaves_under_half_a_percent_of_rms_beyond_it(which, request):
     a = request.getfixturevalue(f"{which}_psd")
+    assert np.all(np.asarray(a.truncation) < 0.005), dict(zip(a.stats.names, a.truncation, strict=True))
+
+
+@pytest.mark.parametrize("name", ["concorde_m20", "xb70_canard_m30"])
+def test_psd_table_covers_the_band_on_the_other_shipped_scenarios(name):
+    from helpers import SCENARIOS
+    from machgust.pipeline import load_scenario, psd
+
+    a = psd(load_scenario(SCENARIOS / f"{name}.toml"))
     assert np.all(np.asarray(a.truncation) < 0.005), dict(zip(a.stats.names, a.truncation, strict=True))
 
 

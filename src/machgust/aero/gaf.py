@@ -20,6 +20,7 @@ i.e. with the opposite sign of its Q; here the equations of motion read
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -28,6 +29,8 @@ import numpy as np
 from machgust.aero.coefficients import AeroSetup, ForceIntegrals, force_integrals
 from machgust.aero.controls import ControlLike
 from machgust.errors import InputError
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -136,11 +139,44 @@ def generalized_forces(
                q[:, :n_h, n_h + 1:], q[:, n_h:, :n_h], q[:, n_h:, n_h + 1:], q[:, n_h:, n_h])
 
 
-def default_k(max_freq_hz: float, b_ref_m: float, velocity_mps: float, n: int = 40) -> np.ndarray:
-    """Return a reduced-frequency grid from 0 to twice the highest modal frequency (at least k = 1),
-    denser at low k where gust spectra carry their energy."""
-    k_top = max(1.0, 2.0 * 2.0 * np.pi * max_freq_hz * b_ref_m / velocity_mps)
+#: The GAF tables of ``psd`` and the time model end at this multiple of the highest natural frequency
+#: unless ``[aero].max_frequency_hz`` says otherwise: there the variance left beyond the table is
+#: below 0.5 % of every output's (``rms_tail_rel``) on the shipped scenarios, where twice the highest
+#: natural frequency left up to 1 % in the frequency domain and let the time model extrapolate its
+#: rational fit over a fifth of some loads' variance.
+BAND_FACTOR = 4.0
+
+#: Reduced frequencies of the default table (denser at low k, :func:`default_k`).
+BAND_POINTS = 60
+
+
+def band_top_hz(max_freq_hz: float, max_frequency_hz: float | None = None) -> float:
+    """Return the top of the GAF tables [Hz]: ``max_frequency_hz`` ([aero].max_frequency_hz) when given,
+    else :data:`BAND_FACTOR` × the highest natural frequency ``max_freq_hz``."""
+    return float(max_frequency_hz) if max_frequency_hz is not None else BAND_FACTOR * float(max_freq_hz)
+
+
+def default_k(max_freq_hz: float, b_ref_m: float, velocity_mps: float, n: int = BAND_POINTS,
+              max_frequency_hz: float | None = None) -> np.ndarray:
+    """Return a reduced-frequency grid from 0 to :func:`band_top_hz` (at least k = 1), denser at low k
+    where gust spectra carry their energy."""
+    top = band_top_hz(max_freq_hz, max_frequency_hz)
+    k_top = max(1.0, 2.0 * np.pi * top * b_ref_m / velocity_mps)
     return k_top * np.linspace(0.0, 1.0, n) ** 1.5
+
+
+#: The box method holds while the wavelength exceeds about this many box chords (seed paper).
+BOX_CHORDS_PER_WAVELENGTH = 4.0
+
+
+def warn_box_band(setup: AeroSetup, k_top: float, b_ref_m: float) -> None:
+    """Log a warning when the shortest wavelength of a table ending at ``k_top`` (2π b_ref/k_top) is
+    under :data:`BOX_CHORDS_PER_WAVELENGTH` box chords of the working grid."""
+    wavelength = 2.0 * np.pi * b_ref_m / max(k_top, 1e-300)
+    if wavelength < BOX_CHORDS_PER_WAVELENGTH * setup.grid.dx:
+        log.warning("aero: the table's shortest wavelength, %.3g m, is under %g box chords (%.3g m each); the box "
+                    "method needs more: raise [aero].chordwise_boxes or lower [aero].max_frequency_hz",
+                    wavelength, BOX_CHORDS_PER_WAVELENGTH, setup.grid.dx)
 
 
 @dataclass(frozen=True)

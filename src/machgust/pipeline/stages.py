@@ -223,7 +223,8 @@ def gafs(scenario: Scenario, k: Sequence[float] | None = None, *, interference: 
     fl = scenario.flight
     freq = np.asarray(getattr(model, "freq_hz", np.zeros(2)), float)
     ks = [float(v) for v in (k or scenario.aero.reduced_frequencies
-                             or default_k(float(freq.max()), scenario.reference.b_ref_m, fl.velocity_mps))]
+                             or default_k(float(freq.max()), scenario.reference.b_ref_m, fl.velocity_mps,
+                                          max_frequency_hz=scenario.aero.max_frequency_hz))]
     setup = aero_from_scenario(scenario, interference=interference)
     g = generalized_forces(setup, model, ks, q_pa=fl.dynamic_pressure_pa, velocity_mps=fl.velocity_mps,
                            phase_rad=math.radians(phase_deg), controls=scenario.controls, progress=progress)

@@ -93,7 +93,7 @@ class PsdAnalysis:
 
 
 def analyse_psd(scenario: Scenario, *, interference: bool | None = None, spectrum: str | None = None,
-                n_freq: int = DEFAULT_N_FREQ, pilot_x_m: float | None = None, n_k: int = 40) -> PsdAnalysis:
+                n_freq: int = DEFAULT_N_FREQ, pilot_x_m: float | None = None, n_k: int | None = None) -> PsdAnalysis:
     """Return the PSD gust analysis of a scenario with a ``[structure]`` section.
 
     Raises
@@ -105,7 +105,7 @@ def analyse_psd(scenario: Scenario, *, interference: bool | None = None, spectru
         solve) or an aeroelastic root is unstable (naming the mode and frequency).
     """
     from machgust.aero.coefficients import aero_from_scenario
-    from machgust.aero.gaf import default_k, generalized_forces
+    from machgust.aero.gaf import BAND_POINTS, default_k, generalized_forces, warn_box_band
     from machgust.response.stability import require_statically_stable, static_stability
     from machgust.structure.modes import NO_STRUCTURE_HINT, scenario_modal_model
 
@@ -123,7 +123,10 @@ def analyse_psd(scenario: Scenario, *, interference: bool | None = None, spectru
     setup = aero_from_scenario(scenario, interference=interference)
     require_statically_stable(static_stability(setup, ref, model.x_cg_m))
     t0 = time.perf_counter()
-    gaf = generalized_forces(setup, model, default_k(float(model.freq_hz.max()), ref.b_ref_m, fl.velocity_mps, n_k),
+    k = default_k(float(model.freq_hz.max()), ref.b_ref_m, fl.velocity_mps, BAND_POINTS if n_k is None else n_k,
+                  scenario.aero.max_frequency_hz)
+    warn_box_band(setup, float(k[-1]), ref.b_ref_m)
+    gaf = generalized_forces(setup, model, k,
                              q_pa=fl.dynamic_pressure_pa, velocity_mps=fl.velocity_mps, keep_solutions=True)
     t1 = time.perf_counter()
     system = aeroelastic_system(model, gaf, delay_x_m=ref.x_m)

@@ -60,7 +60,7 @@ REFERENCE_KEYS = (*with_units("chord", _LENGTH_UNITS), *with_units("area", _AREA
 SURFACE_KEYS = ("name", "component", *with_units("root_le", _LENGTH_UNITS), *with_units("root_chord", _LENGTH_UNITS),
                 *with_units("tip_chord", _LENGTH_UNITS), *with_units("semispan", _LENGTH_UNITS), "le_sweep_deg")
 AERO_KEYS = (*with_units("box_chord", _LENGTH_UNITS), "chordwise_boxes", "interference", "convergence",
-             "reduced_frequencies")
+             "reduced_frequencies", "max_frequency_hz")
 
 
 @dataclass(frozen=True)
@@ -196,6 +196,9 @@ class AeroOptions:
         ``"richardson"`` (extrapolate in the box size) or ``"none"``.
     reduced_frequencies : tuple[float, ...] or None
         Reduced frequencies k = ω·c_ref/(2U) [-], or None for the command's default list.
+    max_frequency_hz : float or None
+        Top of the GAF tables of ``psd`` and the time model [Hz]; None for
+        :data:`machgust.aero.gaf.BAND_FACTOR` × the highest natural frequency.
     """
 
     chordwise_boxes: int | None
@@ -203,6 +206,7 @@ class AeroOptions:
     interference: bool
     convergence: str
     reduced_frequencies: tuple[float, ...] | None
+    max_frequency_hz: float | None = None
 
 
 @dataclass(frozen=True)
@@ -482,6 +486,7 @@ def _read_aero(t: Table) -> AeroOptions:
     interference = t.take_bool("interference", True)
     convergence = t.take_str("convergence", "richardson", choices=CONVERGENCE_CHOICES)
     ks = t.take_floats("reduced_frequencies", None, lo=0.0, min_length=1)
+    f_top = t.take_float("max_frequency_hz", None, lo=0.0, lo_open=True)
     t.finish()
     return AeroOptions(
         chordwise_boxes=boxes,
@@ -489,6 +494,7 @@ def _read_aero(t: Table) -> AeroOptions:
         interference=interference,
         convergence=convergence,
         reduced_frequencies=ks,
+        max_frequency_hz=f_top,
     )
 
 

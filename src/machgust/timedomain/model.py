@@ -62,7 +62,7 @@ def build_time_model(scenario: Scenario, *, dt_s: float | None = 0.005, method: 
 
     ``dt_s`` None: the step is chosen from the scenario's band (:func:`machgust.timedomain.timestep.choose_dt`)."""
     from machgust.aero.coefficients import aero_from_scenario
-    from machgust.aero.gaf import default_k
+    from machgust.aero.gaf import default_k, warn_box_band
     from machgust.aero.table import GustZones, aero_table, default_zone_count
     from machgust.response.stability import require_statically_stable, static_stability
     from machgust.structure.modes import NO_STRUCTURE_HINT, scenario_modal_model
@@ -77,7 +77,9 @@ def build_time_model(scenario: Scenario, *, dt_s: float | None = 0.005, method: 
     model = scenario_modal_model(scenario)
     setup = aero_from_scenario(scenario)
     require_statically_stable(static_stability(setup, ref, model.x_cg_m))
-    k = default_k(float(model.freq_hz.max()), ref.b_ref_m, fl.velocity_mps)
+    k = default_k(float(model.freq_hz.max()), ref.b_ref_m, fl.velocity_mps,
+                  max_frequency_hz=scenario.aero.max_frequency_hz)
+    warn_box_band(setup, float(k[-1]), ref.b_ref_m)
     grid = setup.grid
     length = max(p.x_max for p in grid.panels) - grid.x0
     nz = default_zone_count(length, ref.b_ref_m, float(k[-1])) if n_zones is None else int(n_zones)
