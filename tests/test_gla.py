@@ -223,9 +223,13 @@ def test_gla_cli_prints_one_json_object(tmp_path, capsys):
     from machgust.cli.main import main
 
     out = tmp_path / "law.json"
-    assert main(["gla", str(SST), "--control", "aileron", "--out", str(out), "--json"]) == 0
+    assert main(["gla", str(SST), "--control", "aileron", "--out", str(out), "--plots", str(tmp_path / "p"),
+                 "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
     assert r["controls"] == ["aileron"] and r["controller"]["file"] == str(out)
+    assert sorted(Path(p).name for p in r["plots"]) == ["gla_loops.csv", "gla_loops.png", "gla_psd.csv",
+                                                        "gla_psd.png"]
+    assert all(Path(p).stat().st_size > 0 for p in r["plots"])
     assert r["objective_ratio"] < 1.0 and read_controller(out).c[0].any() == False  # noqa: E712 (elevator row 0)
 
 
@@ -244,3 +248,30 @@ def test_the_reduced_order_stops_at_a_gap_in_the_hankel_singular_values():
     assert separated_order(hsv, 0.05) == 3
     # at 1 %, r = 3 leaves 2 × 0.15 = 0.30 > 0.1; r = 4 and 5 cut between nearly equal values; r = 6 does not
     assert separated_order(hsv, 0.01) == 6
+
+
+def test_the_gla_figures_carry_the_reported_rms_and_margins(law, tmp_path):
+    # gla_psd.csv: each curve integrated over frequency gives the open- and closed-loop rms the design reports
+    # (the same GAF-plant data; 10-digit CSV). gla_loops.csv: at the reported phase-margin frequency the gain
+    # is 0 dB and the phase 180° − PM away from −180°, to the grid's resolution (2000 points over 4 decades:
+    # 0.2 % in frequency, a fraction of a dB and of a degree on these loops).
+    from machgust.plots.gla import write_gla_figures
+
+    files = write_gla_figures(law, tmp_path)
+    assert {p.name for p in files} == {"gla_psd.png", "gla_psd.csv", "gla_loops.png", "gla_loops.csv"}
+    fd = law.design.evaluation["frequency_domain"]
+    data = np.genfromtxt(tmp_path / "gla_psd.csv", delimiter=",", names=True)
+    for n in ("pivot_bending_Nm", "cg_accel_g", "pilot_accel_g"):
+        for kind in ("open", "closed"):
+            rms = math.sqrt(np.trapezoid(data[f"{n}_{kind}"], data["f_hz"]))
+            assert rms == pytest.approx(fd[f"{kind}_rms"][n], rel=1e-6), (n, kind)
+    loops = np.genfromtxt(tmp_path / "gla_loops.csv", delimiter=",", names=True)
+    for m in law.design.evaluation["margins"]:
+        g = m["gaf_plant"]
+        if g["phase_hz"] is None:
+            continue
+        name = m["control"]
+        gain = np.interp(g["phase_hz"], loops["f_hz"], loops[f"{name}_gain_db"])
+        phase = np.interp(g["phase_hz"], loops["f_hz"], np.unwrap(loops[f"{name}_phase_deg"], period=360.0))
+        assert abs(gain) < 0.5, (name, gain)
+        assert abs(abs((phase + 180.0) % 360.0 - 180.0) - (180.0 - g["phase_deg"])) < 2.0, (name, phase, g)

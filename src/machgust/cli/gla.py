@@ -26,6 +26,8 @@ def add_gla_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=None, metavar="FILE.json",
                    help="write the controller (discrete state space with its step; a new file) for "
                         "`simulate --controller`")
+    p.add_argument("--plots", default=None, metavar="DIR",
+                   help="write the open/closed-loop PSDs and each command's Bode plot with its margins (PNG + CSV)")
 
 
 def run_gla(args: argparse.Namespace) -> dict[str, Any]:
@@ -33,7 +35,7 @@ def run_gla(args: argparse.Namespace) -> dict[str, Any]:
     from machgust.pipeline.gla import gla
 
     return gla(args.scenario, controls=_names(args.control, "--control"), sensors=_names(args.sensors, "--sensors"),
-               objective=args.objective, out=args.out).summary()
+               objective=args.objective, out=args.out, plots_dir=args.plots).summary()
 
 
 def _db(v: float | None) -> str:
@@ -61,4 +63,6 @@ def human_gla(r: dict[str, Any]) -> str:
         lines.append(f"{lim['name']}: 3 rms / limit at sigma_w 1 m/s: {', '.join(use) or 'no limits given'}")
     p = r["closed_loop_poles"]
     lines.append(f"closed loop stable {p['stable']}, max Re {p['max_real_1_per_s']:.3g} 1/s")
+    if r["plots"]:
+        lines.append(f"plots: {', '.join(r['plots'])}")
     return "\n".join(lines)

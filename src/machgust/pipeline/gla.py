@@ -21,6 +21,20 @@ from machgust.timedomain.simulation import Simulation
 #: Points of the frequency grids: the GAF plant's (as ``machgust psd``) and the state-space model's.
 N_FREQ_GAF, N_FREQ_SS = 2000, 3000
 
+#: The longest step a law is sampled at [s]. The law's sample-and-hold adds about 1.5 steps of delay to
+#: the loop: at the SST model's own 4-ms step the sampled closed loop's pilot acceleration was 2.4 % off
+#: the continuous one, above the 2 % the step (1 %) and the hold together are allowed.
+GLA_MAX_DT_S = 0.002
+
+
+def _at_step(tm: TimeModel, dt_s: float, reason: str) -> TimeModel:
+    """Return ``tm`` with its discrete model at ``dt_s`` [s] (the same continuous model) unless it is already."""
+    from machgust.timedomain.statespace import discretize
+
+    if abs(tm.dt_s - dt_s) <= 1e-12 * dt_s:
+        return tm
+    return replace(tm, discrete=discretize(tm.continuous, dt_s), dt_s=float(dt_s), dt_reason=reason)
+
 
 def _plants(scenario: Scenario, tm: TimeModel, sigma_w_mps: float) -> Plants:
     """Return the GAF-table plant and the state-space model's responses (:class:`~machgust.gla.design.Plants`)
@@ -48,13 +62,18 @@ def _plants(scenario: Scenario, tm: TimeModel, sigma_w_mps: float) -> Plants:
 @dataclass(frozen=True)
 class GlaReport:
     """A designed gust-load-alleviation law (``machgust gla``): the design, the time model it was made on,
-    the controller file written (``path``, or None) and the seconds the model took (``model_s``)."""
+    the controller file written (``path``, or None), the seconds the model took (``model_s``), the plants'
+    frequency data and the figures written (:mod:`machgust.plots.gla`)."""
 
     design: GlaDesign
     model: TimeModel
     objective: str
     path: Path | None
     model_s: float
+    plants: Plants | None = None
+    """The frequency data the law was designed and checked on (per unit σ_w)."""
+    plots: tuple[Path, ...] = ()
+    """The figures written (``plots_dir``), PNG and CSV."""
 
     @property
     def controller(self) -> Controller:
@@ -91,12 +110,13 @@ class GlaReport:
             "candidates": [{"noise": c.noise, "order": c.order, "objective_ratio": c.objective_ratio,
                             "failed": list(c.failed)} for c in d.candidates],
             "design_s": d.design_s, "model_s": self.model_s,
+            "plots": [str(p) for p in self.plots],
         }
 
 
 def gla(scenario: Scenario, *, controls: tuple[str, ...] | None = None, sensors: tuple[str, ...] | None = None,
         objective: str = "pivot_bending_Nm", out: str | PathLike[str] | None = None, model: TimeModel | None = None,
-        options: GlaOptions | None = None) -> GlaReport:
+        options: GlaOptions | None = None, plots_dir: str | PathLike[str] | None = None) -> GlaReport:
     """Return a gust-load-alleviation law for the scenario's ``[[controls]]`` (:mod:`machgust.gla.design`).
 
     Parameters
@@ -105,7 +125,10 @@ def gla(scenario: Scenario, *, controls: tuple[str, ...] | None = None, sensors:
         (default ``cg_accel_g``, ``pilot_accel_g``). ``objective``: the output whose rms it lowers.
     out : write the controller file there (JSON, :mod:`machgust.gla.controller`; a new file), for
         ``simulate --controller``.
-    model : the scenario's time model if already built (its step is the controller's).
+    model : the scenario's time model if already built. The law's step is the model's, at most
+        :data:`GLA_MAX_DT_S` (the model is discretised again at that step when its own is longer).
+    plots_dir : write the figures there (:func:`machgust.plots.gla.write_gla_figures`: open/closed-loop
+        PSDs of the objective and sensors, each command's loop with its margins; PNG and CSV).
 
     ``summary()`` (the ``gla --json`` object): ``objective``, ``sensors``, ``commands``, ``controls``;
     ``controller`` {``order``, ``dt_s`` [s], ``noise`` (the ν chosen), ``file``}; ``objective_ratio``
@@ -117,7 +140,7 @@ def gla(scenario: Scenario, *, controls: tuple[str, ...] | None = None, sensors:
     limits and ``*_limit_use`` (3 rms at σ_w = 1 m/s over the limit); ``closed_loop_poles`` {``stable``,
     ``max_real_1_per_s``, ``oscillatory`` [{``freq_hz``, ``damping_ratio``}], ``real_1_per_s``};
     ``candidates``: every law tried (``noise``, ``order``, ``objective_ratio``, ``failed``); ``design_s``
-    and ``model_s`` [s].
+    and ``model_s`` [s]; ``plots``: the figure files written (empty without ``plots_dir``).
 
     Raises
     ------
@@ -148,6 +171,8 @@ def gla(scenario: Scenario, *, controls: tuple[str, ...] | None = None, sensors:
             raise InputError(f"--control: {n!r} is not one of {', '.join(known)}")
     t0 = time.perf_counter()
     tm = model or time_model(scenario)
+    if tm.dt_s > GLA_MAX_DT_S:
+        tm = _at_step(tm, GLA_MAX_DT_S, f"a law is sampled at {GLA_MAX_DT_S * 1e3:g} ms or faster")
     model_s = time.perf_counter() - t0
     names = tm.continuous.output_names
     usable = [n for n in names if not n.startswith(("q_", "delta_"))]
@@ -170,7 +195,12 @@ def gla(scenario: Scenario, *, controls: tuple[str, ...] | None = None, sensors:
                    "objective_ratio": float(fd["closed_rms"][objective] / fd["open_rms"][objective])}})
     design = replace(design, controller=ctl)
     path = ctl.write(out) if out is not None else None
-    return GlaReport(design, tm, objective, path, model_s)
+    report = GlaReport(design, tm, objective, path, model_s, plants)
+    if plots_dir is not None:
+        from machgust.plots.gla import write_gla_figures
+
+        report = replace(report, plots=tuple(write_gla_figures(report, plots_dir)))
+    return report
 
 
 def simulate_controller(scenario: Scenario, controller: str | PathLike[str] | Controller, *, duration_s: float = 300.0,
@@ -194,7 +224,8 @@ def simulate_controller(scenario: Scenario, controller: str | PathLike[str] | Co
 
     t0 = time.perf_counter()
     ctl = controller if isinstance(controller, Controller) else read_controller(controller)
-    tm = model or time_model(scenario, dt_s=ctl.dt_s)
+    tm = _at_step(model, ctl.dt_s, "the controller's step") if model is not None else time_model(scenario,
+                                                                                                   dt_s=ctl.dt_s)
     ss_cl = closed_loop_state_space(tm.continuous, ctl)
     dm_cl = closed_loop_discrete(tm.discrete, tm.continuous, ctl)
     turb = tm.turbulence
