@@ -556,3 +556,13 @@ def test_four_lag_minimax_fit_meets_every_element_and_the_frf_bars(sst_scenario,
     for i, name in enumerate(a.outputs.names):
         rms = math.sqrt(np.trapezoid(np.abs(h[:, ss.output_names.index(name)]) ** 2 * phi, a.stats.omega))
         assert rms == pytest.approx(a.stats.rms[i], rel=0.01), name
+
+
+def test_bench_runs_the_time_model_with_its_command_inputs(sst_scenario):
+    # The SST's time model has command inputs (its [[controls]]): the bench's batch, dense, peer and
+    # step paths are all fed every input (the commands held at 0), and report positive times.
+    from machgust.bench.core import bench_timedomain
+
+    r = bench_timedomain(sst_scenario, hours=0.002, repeats=1)
+    for key in ("batch_s", "batch_dense_s", "forced_response_s", "turbulence_s"):
+        assert r[key] > 0 and math.isfinite(r[key]), (key, r[key])

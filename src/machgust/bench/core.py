@@ -142,7 +142,7 @@ def bench_timedomain(scenario, dt_s: float = 0.005, hours: float = 1.0, repeats:
     n = int(hours * 3600 / dt_s)
     rng = np.random.default_rng(0)
     w = rng.standard_normal(n)
-    zones = dm.zone_inputs(w)
+    zones = dm.with_other(dm.zone_inputs(w))  # every input: the zone taps, then any commands held at 0
     modal_form(dm)  # once per model, as in a run (an eigendecomposition, ~10 ms)
     t_batch = median_seconds(lambda: simulate_modal(dm, zones, np.zeros(dm.n_states)), repeats)
     t_dense = median_seconds(lambda: simulate_lti(dm.a, dm.b, dm.c, dm.d, zones, np.zeros(dm.n_states)), repeats)
@@ -154,9 +154,11 @@ def bench_timedomain(scenario, dt_s: float = 0.005, hours: float = 1.0, repeats:
     stepper = Stepper(dm)
     n_step = 20_000
 
+    rest = [0.0] * (len(dm.input_names) - 1)  # the commands (if any) held at 0
+
     def steps() -> None:
         for wi in w[:n_step]:
-            stepper.step([wi])
+            stepper.step([wi, *rest])
 
     t_step = median_seconds(steps, 1) / n_step
     from machgust.timedomain._native import compiled_stepper
@@ -166,7 +168,7 @@ def bench_timedomain(scenario, dt_s: float = 0.005, hours: float = 1.0, repeats:
     if fast is not None:
         def csteps() -> None:
             for wi in w[:n_step]:
-                fast.step([wi])
+                fast.step([wi, *rest])
 
         t_cstep = median_seconds(csteps, 1) / n_step
     form = modal_form(dm)
