@@ -366,7 +366,7 @@ def test_fmu_with_command_inputs_equals_simulate_control_csv(seed, tmp_path, ver
 
     from machgust import pipeline
     from machgust.timedomain import _native
-    from test_fmu import Slave
+    from test_fmu import drive_inputs
 
     sc, tm, _ = seed
     fmu = pipeline.export_fmu(sc, tmp_path / f"c{version}.fmu", fmi_version=version, dt_s=tm.dt_s, model=tm)
@@ -381,17 +381,8 @@ def test_fmu_with_command_inputs_equals_simulate_control_csv(seed, tmp_path, ver
     (tmp_path / "cmd.csv").write_text("t_s,delta_flap_cmd_rad,delta_elevator_cmd_rad\n" + "".join(
         f"{float(a)!r},{float(b)!r},{float(c)!r}\n" for a, b, c in zip(t, flap, elev, strict=True)))
     run = pipeline.control_history(sc, tmp_path / "cmd.csv", gust_csv=tmp_path / "gust.csv", model=tm)
-    slave = Slave(fmu.path)
-    slave.init()
-    got = []
-    for i in range(n):
-        slave.set("w_gust_mps", float(w[i]))
-        slave.set("delta_flap_cmd_rad", float(flap[i]))
-        slave.set("delta_elevator_cmd_rad", float(elev[i]))
-        got.append(slave.y())
-        slave.step(i * tm.dt_s, tm.dt_s)
-    slave.free()
-    got = np.array(got)
+    got = drive_inputs(fmu.path, {"w_gust_mps": w, "delta_flap_cmd_rad": flap, "delta_elevator_cmd_rad": elev},
+                       tm.dt_s)
     want = run.record.y
     if _native.backend() == "c":
         assert np.array_equal(got, want)

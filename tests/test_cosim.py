@@ -283,7 +283,7 @@ def test_cosim_log_reads_back_and_replays_bit_for_bit(sst_scenario, tmp_path):
     path = write_cosim_log(tmp_path / "run.mcap", sst_scenario, r, seed=0, discrete_gust_h_ft=h, duration_s=1.5)
     lg = read_run_log(path)
     assert lg.kind == "cosim" and lg.samples == r.steps == 300 and not lg.recovered
-    assert tuple(lg.inputs) == ("w_gust_mps", *COSIM_INPUTS)
+    assert tuple(lg.inputs) == ("w_gust_mps", *COSIM_INPUTS, "delta_elevator_cmd_rad", "delta_aileron_cmd_rad")
     assert np.array_equal(lg.inputs["w_gust_mps"], r.w_mps) and np.array_equal(lg.inputs["q_radps"], r.u[:, 3])
     assert np.abs(lg.inputs["theta_rad"]).max() > 0 and np.abs(lg.inputs["hddot_mps2"]).max() > 0
     for i, name in enumerate(r.names):
@@ -357,3 +357,66 @@ def test_a_dt_the_block_cannot_take_is_refused(sst_scenario):
     # JSBSim would run at 0.2 s, but the block's fastest oscillatory pole needs dt ≤ ~0.043 s.
     with pytest.raises(ModelError, match=r"--dt-s: 0\.2 s is too coarse"):
         cosim(sst_scenario, "generated", 2.0, dt_s=0.2)
+
+
+def test_jsbsim_elevator_moves_the_block_elevator_as_in_the_linear_model(sst_scenario):
+    # A pilot doublet on JSBSim's pitch command in calm air: JSBSim's elevator is the command of the
+    # block's `elevator` control, and the external reactions carry only the block's increment over the
+    # generated aircraft's quasi-steady CLδe, CMδe (the Mach box's elevator), so the co-simulation must be
+    # the standalone linear model driven by the same elevator history. Bar: every output's history within
+    # 3 % of its peak at 5 ms (measured: 1.1 % on the c.g. acceleration and the tail-root shear, the
+    # one-step exchange; the others ≤ 0.5 %). Counting the elevator's quasi-steady lift twice would put the
+    # c.g. acceleration off by its whole rigid part.
+    from machgust.integrations.jsbsim.aircraft import rigid_aero
+    from machgust.structure.modes import scenario_modal_model
+    from machgust.timedomain.discrete import Stepper
+    from machgust.timedomain.model import build_time_model
+
+    sc, dt, dur = sst_scenario, 0.005, 4.0
+    n = int(round(dur / dt))
+    t = np.arange(n) * dt
+    pilot = 0.02 * (((t > 0.2) & (t < 0.7)).astype(float) - ((t >= 0.7) & (t < 1.2)).astype(float))
+    r = cosim(sc, "generated", duration_s=dur, dt_s=dt, elastic=True, gust=False, elevator_cmd_norm=pilot)
+    assert r.elevator_control == "elevator" and np.abs(r.w_mps).max() == 0.0
+    assert np.abs(r.elevator_rad).max() == pytest.approx(0.02 * 0.35, rel=1e-9)  # the FCS's ±0.35 rad range
+    model = scenario_modal_model(sc)
+    ra = rigid_aero(sc, model.x_cg_m, model.mass_kg)
+    assert 0 < ra.cl_de < 0.1 * ra.cl_alpha and ra.cm_de < 0  # the tail flap's own, not the assumed elevon
+    dm = build_time_model(sc, dt_s=dt).discrete
+    ys = Stepper(dm).run(np.zeros(n), np.column_stack([r.elevator_rad, np.zeros(n)]))
+    for name in ("cg_accel_g", "pilot_accel_g", "pivot_shear_N", "pivot_bending_Nm", "pivot_torque_Nm",
+                 "tail_root_shear_N", "tail_root_bending_Nm", "tail_root_torque_Nm", "delta_elevator_rad",
+                 "hinge_moment_elevator_Nm"):
+        got, want = r.y[:, r.names.index(name)], ys[:, dm.output_names.index(name)]
+        assert np.abs(got - want).max() < 0.03 * np.abs(want).max(), name
+
+
+def test_compiled_exchange_equals_the_python_loop_with_a_pilot_input(sst_scenario):
+    from machgust.integrations.jsbsim._native import load
+    from machgust.timedomain._native import backend
+
+    if load() is None or backend() != "c":
+        pytest.skip("no compiler here: only the Python loop runs")
+    n = 200
+    pilot = np.zeros(n)
+    pilot[20:60], pilot[60:100] = 0.02, -0.02
+    kw = {"duration_s": 1.0, "dt_s": 1.0 / 200.0, "seed": 2, "elastic": True, "elevator_cmd_norm": pilot}
+    rc = cosim(sst_scenario, "generated", exchange="auto", **kw)
+    rp = cosim(sst_scenario, "generated", exchange="python", **kw)
+    assert (rc.exchange, rp.exchange) == ("c-extension", "python-ctypes")
+    assert np.abs(rc.elevator_rad).max() > 0 and np.array_equal(rc.elevator_rad, rp.elevator_rad)
+    assert np.array_equal(rc.u, rp.u) and np.array_equal(rc.y, rp.y)
+
+
+def test_pilot_csv_errors_name_the_file(tmp_path):
+    from machgust.pipeline.couplings import pilot_input
+
+    bad = tmp_path / "pilot.csv"
+    bad.write_text("t_s,elevator\n0,0\n1,0\n")
+    with pytest.raises(InputError, match="t_s,elevator_cmd_norm"):
+        pilot_input(bad, 10, 0.1)
+    bad.write_text("t_s,elevator_cmd_norm\n0,0\n1,2\n")
+    with pytest.raises(InputError, match=r"\[-1, 1\]"):
+        pilot_input(bad, 10, 0.1)
+    bad.write_text("t_s,elevator_cmd_norm\n0,0\n1,0.5\n")
+    assert np.allclose(pilot_input(bad, 12, 0.1), np.minimum(np.arange(12) * 0.05, 0.5))

@@ -114,6 +114,22 @@ def drive(slave: Slave, w, substeps=1, dt=DT):
     return np.array(ys)
 
 
+def drive_inputs(path, inputs: dict[str, np.ndarray], dt: float) -> np.ndarray:
+    """Return the outputs (n, n_y) of the FMU at ``path`` over the records ``inputs`` (input name → (n,)):
+    each step set every input, read y, doStep ``dt``; the instance is freed at the end."""
+    slave = Slave(path)
+    slave.init()
+    n = len(next(iter(inputs.values())))
+    ys = []
+    for i in range(n):
+        for name, values in inputs.items():
+            slave.set(name, float(values[i]))
+        ys.append(slave.y())
+        slave.step(i * dt, dt)
+    slave.free()
+    return np.array(ys)
+
+
 def gust_record(n):
     k = np.arange(n)
     return np.sin(0.05 * k) + 0.3 * np.cos(0.31 * k)

@@ -275,3 +275,73 @@ def test_the_gla_figures_carry_the_reported_rms_and_margins(law, tmp_path):
         phase = np.interp(g["phase_hz"], loops["f_hz"], np.unwrap(loops[f"{name}_phase_deg"], period=360.0))
         assert abs(gain) < 0.5, (name, gain)
         assert abs(abs((phase + 180.0) % 360.0 - 180.0) - (180.0 - g["phase_deg"])) < 2.0, (name, phase, g)
+
+
+def test_cosim_with_the_law_in_the_loop_is_the_linear_closed_loop(sst, law, tmp_path):
+    # `cosim --controller`: JSBSim's rigid airplane with the block and the law sampled at its step, against
+    # the linear closed loop (the free model and the same law, `simulate --controller`'s loop) on the same
+    # gust record. Bar: rms within 10 % (the issue's) on the objective, the sensors and the commands; the
+    # open-loop comparison of test_cosim measures 2 %. The law must still lower the objective in the loop.
+    from machgust.gla.loop import closed_loop_discrete
+    from machgust.integrations.jsbsim.cosim import cosim
+    from machgust.integrations.jsbsim.log import replay_cosim, write_cosim_log
+    from machgust.pipeline.gla import _at_step
+    from machgust.timedomain.discrete import Stepper
+
+    sc, tm = sst
+    ctl = law.controller
+    r = cosim(sc, "generated", duration_s=120.0, dt_s=ctl.dt_s, seed=3, elastic=True, controller=ctl)
+    assert r.names[-len(ctl.commands):] == tuple(f"law_{c}" for c in ctl.commands)
+    dm = closed_loop_discrete(_at_step(tm, ctl.dt_s, "the law's").discrete, ctl)
+    ys = Stepper(dm).run(r.w_mps)
+    skip = int(20.0 / ctl.dt_s)
+    open_r = cosim(sc, "generated", duration_s=120.0, dt_s=ctl.dt_s, seed=3, elastic=True)
+    for name in ("pivot_bending_Nm", "cg_accel_g", "pilot_accel_g", *ctl.commands):
+        got = r.y[skip:, r.names.index(f"law_{name}" if name in ctl.commands else name)].std()
+        want = ys[skip:, dm.output_names.index(name)].std()
+        assert abs(got / want - 1.0) < 0.10, (name, got / want - 1.0)
+    i = r.names.index("pivot_bending_Nm")
+    assert r.y[skip:, i].std() < 0.9 * open_r.y[skip:, open_r.names.index("pivot_bending_Nm")].std()
+
+    # Its log keeps the law and replays bit for bit.
+    short = cosim(sc, "generated", duration_s=0.5, dt_s=ctl.dt_s, seed=3, elastic=True, controller=ctl)
+    path = write_cosim_log(tmp_path / "gla.mcap", sc, short, seed=3, discrete_gust_h_ft=None, duration_s=0.5,
+                           controller=ctl)
+    rep = replay_cosim(path)
+    assert rep["identical"] and rep["model_identical"] and rep["problem"] is None, rep
+
+
+def test_fmu_with_the_law_inside_equals_the_closed_loop_stepper(sst, law, tmp_path):
+    # `export-fmu --controller`: the FMU carries the sampled closed loop (its command inputs kept, added to
+    # the law's). Driven by a gust and an elevator command, it equals the closed-loop model's Stepper on the
+    # same inputs (1e-9 of each output's peak; the same bits as the compiled stepper, whose arithmetic the
+    # FMU's core.c repeats).
+    from fmpy import read_model_description
+
+    from machgust.gla.loop import closed_loop_discrete
+    from machgust.pipeline import export_fmu
+    from machgust.pipeline.gla import _at_step
+    from machgust.timedomain import _native
+    from machgust.timedomain._native import compiled_stepper
+    from machgust.timedomain.discrete import Stepper
+    from test_fmu import drive_inputs, gust_record
+
+    sc, tm = sst
+    ctl = law.controller
+    t2 = _at_step(tm, ctl.dt_s, "the law's")
+    res = export_fmu(sc, tmp_path / "gla.fmu", model=t2, controller=law.path)
+    assert res.dt_s == ctl.dt_s
+    dm = closed_loop_discrete(t2.discrete, ctl, external_commands=True)
+    md = read_model_description(str(res.path))
+    names = {v.name: v.causality for v in md.modelVariables}
+    assert names["delta_elevator_cmd_rad"] == "input" and names["law_delta_elevator_cmd_rad"] == "output"
+    n = 600
+    w = 1.5 * gust_record(n)
+    cmd = np.where(np.arange(n) > 200, 0.002, 0.0)
+    st = compiled_stepper(dm) or Stepper(dm)  # the compiled step: the FMU's arithmetic
+    want = np.array([st.step([w[k], cmd[k], 0.0]) for k in range(n)])
+    got = drive_inputs(res.path, {"w_gust_mps": w, "delta_elevator_cmd_rad": cmd}, ctl.dt_s)
+    peak = np.abs(want).max(axis=0)
+    assert np.all(np.abs(got - want).max(axis=0) <= 1e-9 * np.where(peak > 0, peak, 1.0))
+    if _native.backend() == "c":
+        assert np.array_equal(got, want)

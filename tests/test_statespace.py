@@ -566,3 +566,57 @@ def test_bench_runs_the_time_model_with_its_command_inputs(sst_scenario):
     r = bench_timedomain(sst_scenario, hours=0.002, repeats=1)
     for key in ("batch_s", "batch_dense_s", "forced_response_s", "turbulence_s"):
         assert r[key] > 0 and math.isfinite(r[key]), (key, r[key])
+
+
+def test_cosim_block_with_controls_is_the_free_model_given_its_rigid_motion(sst_scenario, sst_time_model,
+                                                                          monkeypatch):
+    # In frequency, exactly: the co-simulation block fed the free model's own rigid motion (θ, ḣ, q, ḧ,
+    # q̇ of its response) must give the free model's responses on every shared output, for each command
+    # and for a gust zone, and its rigid-mode lift and moment must be m ḧ and I_yy q̇ (the free model's
+    # equations of the rigid modes). Only rounding separates them: the bound is 1e-7 of each response's
+    # largest value over the frequencies, for systems of condition ~1e6 (the lag spread). The free model
+    # is taken before its neutral flight-path mode is settled (a rank-one change of every row that the
+    # block, whose rigid motion is an input, does not have: 1e-3 of the c.g. response at 3 rad/s).
+    from machgust.pipeline import modal_model_of
+    from machgust.timedomain import statespace as S
+
+    sc, tm = sst_scenario, sst_time_model
+    model = modal_model_of(sc)
+    b, u = sc.reference.b_ref_m, sc.flight.velocity_mps
+    monkeypatch.setattr(S, "_settle_flight_path_mode", lambda a, rate: a)
+    free = S.assemble_free(model, tm.continuous.table, tm.continuous.aero, b_ref_m=b, velocity_mps=u,
+                           controls=sc.controls)
+    blk = S.assemble_cosim(model, free.table, free.aero, b_ref_m=b, velocity_mps=u, controls=sc.controls)
+    n_z = free.n_zones
+    cmds = [n for n, _ in free.extra_inputs]
+    assert cmds and blk.b.shape[1] == n_z + 5 + len(cmds)
+    names = free.state_names
+    i_th, i_hd, i_q = names.index("q_pitch"), names.index("qdot_plunge"), names.index("qdot_pitch")
+    shared = [n for n in blk.output_names if n in free.output_names]
+    assert {"cg_accel_g", "pivot_bending_Nm", "tail_root_torque_Nm", "delta_elevator_rad",
+            "hinge_moment_elevator_Nm", "hinge_moment_aileron_Nm"} <= set(shared)
+    omega = np.geomspace(0.2, 150.0, 12)
+
+    def response(ss, col, s):
+        x = np.linalg.solve(s * np.eye(ss.a.shape[0]) - ss.a, ss.b[:, col])
+        return x, ss.c @ x + ss.d[:, col]
+
+    for col_free, col_blk in [(n_z + j, n_z + 5 + j) for j in range(len(cmds))] + [(n_z // 2, n_z // 2)]:
+        got, want, lift, m_hdd = [], [], [], []
+        for w in omega:
+            s = 1j * w
+            x, y = response(free, col_free, s)
+            th, hd, q = x[i_th] / b, x[i_hd], x[i_q] / b
+            v = np.array([th, hd, q, s * hd, s * q])
+            xb = np.linalg.solve(s * np.eye(blk.a.shape[0]) - blk.a, blk.b[:, n_z : n_z + 5] @ v + blk.b[:, col_blk])
+            yb = blk.c @ xb + blk.d[:, n_z : n_z + 5] @ v + blk.d[:, col_blk]
+            got.append([yb[blk.output_names.index(n)] for n in shared])
+            want.append([y[free.output_names.index(n)] for n in shared])
+            lift.append(yb[:2])
+            m_hdd.append([model.gen_mass[0] * s * hd, model.gen_mass[1] * b**2 * s * q])
+        got, want = np.array(got), np.array(want)
+        scale = np.abs(want).max(axis=0)
+        err = np.abs(got - want).max(axis=0) / np.where(scale > 0, scale, 1.0)  # 0 where the input reaches nothing
+        assert np.all(err < 1e-7), dict(zip(shared, err, strict=True))
+        lift, m_hdd = np.array(lift), np.array(m_hdd)
+        assert np.all(np.abs(lift - m_hdd).max(axis=0) < 1e-7 * np.abs(m_hdd).max(axis=0)), (col_free, lift, m_hdd)

@@ -119,22 +119,34 @@ def read_controller(path: str | PathLike[str]) -> Controller:
         raise InputError(f"--controller: cannot read {path} ({exc.strerror or exc})") from None
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise InputError(f"--controller: {path} is not a JSON controller file ({exc})") from None
+    return parse_controller(obj, f"--controller: {path}")
+
+
+def parse_controller(obj: Any, where: str) -> Controller:
+    """Return the controller of a file's JSON object ``obj`` (:meth:`Controller.to_json`); ``where`` opens
+    each error message (the option and file, or the log it came from).
+
+    Raises
+    ------
+    InputError
+        On a key missing or malformed (the message names it).
+    """
     if not isinstance(obj, dict) or obj.get("format") != FORMAT:
-        raise InputError(f"--controller: {path}: 'format' must be {FORMAT!r}")
+        raise InputError(f"{where}: 'format' must be {FORMAT!r}")
     if obj.get("version") != VERSION:
-        raise InputError(f"--controller: {path}: 'version' {obj.get('version')!r} is not {VERSION}")
+        raise InputError(f"{where}: 'version' {obj.get('version')!r} is not {VERSION}")
 
     def matrix(section: str, key: str) -> np.ndarray:
         try:
             arr = np.array(obj[section][key], float)
         except (KeyError, TypeError, ValueError):
-            raise InputError(f"--controller: {path}: '{section}.{key}' is missing or not a matrix of numbers") from None
+            raise InputError(f"{where}: '{section}.{key}' is missing or not a matrix of numbers") from None
         return arr.reshape(arr.shape[0], -1) if arr.ndim >= 1 and arr.size else np.zeros((0, 0))
 
     try:
         sensors, commands, dt = tuple(map(str, obj["sensors"])), tuple(map(str, obj["commands"])), float(obj["dt_s"])
     except (KeyError, TypeError, ValueError):
-        raise InputError(f"--controller: {path}: 'sensors', 'commands' and 'dt_s' are required") from None
+        raise InputError(f"{where}: 'sensors', 'commands' and 'dt_s' are required") from None
     meta = {k: v for k, v in obj.items() if k not in ("format", "version", "dt_s", "sensors", "commands",
                                                       "continuous", "discrete")}
     return Controller(matrix("continuous", "a"), matrix("continuous", "b"), matrix("continuous", "c"), sensors,

@@ -155,19 +155,35 @@ def closed_loop_state_space(ss: StateSpaceModel, ctl: Controller) -> StateSpaceM
                    output_units=ss.output_units + ("rad",) * len(ctl.commands), controls=())
 
 
-def closed_loop_discrete(dm: DiscreteModel, ss: StateSpaceModel, ctl: Controller) -> DiscreteModel:
-    """Return the sampled closed loop of the discrete model ``dm`` (of ``ss``) and the controller's discrete
-    form (same step): inputs the gust, outputs the plant's then the commands (the module docstring of
-    :mod:`machgust.gla.controller`)."""
+def closed_loop_discrete(dm: DiscreteModel, ctl: Controller, *, external_commands: bool = False) -> DiscreteModel:
+    """Return the sampled closed loop of the discrete model ``dm`` and the controller's discrete form (same
+    step; the module docstring of :mod:`machgust.gla.controller`): outputs the plant's then the law's
+    commands. Inputs: the gust, and every other input of ``dm`` except the commands; with
+    ``external_commands`` the commands too, added to the law's (the co-simulation block, whose elevator
+    also follows JSBSim's; an FMU whose host has its own pilot or flight control), and the law's commands
+    are then the outputs ``law_<command>`` (distinct from the inputs of the same command)."""
     if abs(dm.dt_s - ctl.dt_s) > 1e-12 * dm.dt_s:
         raise InputError(f"--controller: its step {ctl.dt_s:g} s differs from the model's {dm.dt_s:g} s")
-    s, _ = _pick(ss, ctl)
-    n_t = dm.n_zones  # the zone taps
-    bz, bu, dz, du = dm.b[:, :n_t], dm.b[:, n_t:], dm.d[:, :n_t], dm.d[:, n_t:]
+    missing = [s for s in ctl.sensors if s not in dm.output_names]
+    if missing:
+        raise InputError(f"--controller: sensors {missing} are not outputs of the model")
+    cmds = [n for n in dm.input_names if n.startswith("delta_") and n.endswith("_cmd_rad")]
+    if list(ctl.commands) != cmds:
+        raise InputError(f"--controller: commands {list(ctl.commands)} are not the model's command inputs {cmds}")
+    s = [dm.output_names.index(n) for n in ctl.sensors]
+    n_t = dm.n_zones  # the zone taps, then the other inputs in input_names[1:] order
+    cols = [n_t + dm.input_names.index(n) - 1 for n in ctl.commands]
+    keep = [j for j in range(dm.b.shape[1]) if external_commands or j not in cols]
+    bu, du = dm.b[:, cols], dm.d[:, cols]
+    bk, dk = dm.b[:, keep], dm.d[:, keep]
     a = np.block([[dm.a, bu @ ctl.c], [ctl.bd @ dm.c[s], ctl.ad + ctl.bd @ du[s] @ ctl.c]])
-    b = np.vstack([bz, ctl.bd @ dz[s]])
+    b = np.vstack([bk, ctl.bd @ dk[s]])
     c = np.block([[dm.c, du @ ctl.c], [np.zeros((len(ctl.commands), dm.n_states)), ctl.c]])
-    d = np.vstack([dz, np.zeros((len(ctl.commands), n_t))])
-    return DiscreteModel(dm.dt_s, a, b, c, d, dm.zone_delay_samples.copy(), ("w_gust_mps",), ("m/s",),
-                         dm.output_names + ctl.commands, dm.output_units + ("rad",) * len(ctl.commands),
+    d = np.vstack([dk, np.zeros((len(ctl.commands), len(keep)))])
+    names = [(n, u) for n, u in zip(dm.input_names, dm.input_units, strict=True)
+             if external_commands or n not in ctl.commands]
+    law = tuple(f"law_{n}" for n in ctl.commands) if external_commands else ctl.commands
+    return DiscreteModel(dm.dt_s, a, b, c, d, dm.zone_delay_samples.copy(), tuple(n for n, _ in names),
+                         tuple(u for _, u in names), dm.output_names + law,
+                         dm.output_units + ("rad",) * len(ctl.commands),
                          dm.state_names + tuple(f"k_{i + 1}" for i in range(ctl.order)))

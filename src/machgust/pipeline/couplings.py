@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from os import PathLike
@@ -12,6 +13,7 @@ import numpy as np
 
 from machgust.campaigns.converge import ConvergenceStudy
 from machgust.errors import InputError, MachgustError
+from machgust.gla.controller import Controller
 from machgust.integrations.fmu.export import ExportResult
 from machgust.integrations.jsbsim.cosim import CosimResult
 from machgust.scenario.loader import Scenario
@@ -58,13 +60,17 @@ def replay(path: str | PathLike[str]) -> Replay:
     return Replay(bool(r.get("identical")), r)
 
 
-def export_fmu(scenario: Scenario, path: str | PathLike[str], *, fmi_version: int = 2, dt_s: float = 0.005,
-               model: TimeModel | None = None) -> ExportResult:
+def export_fmu(scenario: Scenario, path: str | PathLike[str], *, fmi_version: int = 2, dt_s: float | None = None,
+               model: TimeModel | None = None,
+               controller: str | PathLike[str] | Controller | None = None) -> ExportResult:
     """Write the scenario's discrete gust block as an FMI 2.0 or 3.0 co-simulation FMU (a new file).
 
-    The FMU carries the time model at ``dt_s`` [s] and its turbulence filter (input: the gust, or the
-    seeded built-in turbulence); it needs gcc to compile its C sources. ``model``: the scenario's time
-    model at ``dt_s`` if already built.
+    The FMU carries the time model at ``dt_s`` [s] (default 0.005, or the controller's step) and its
+    turbulence filter (input: the gust, or the seeded built-in turbulence); it needs gcc to compile its C
+    sources. ``model``: the scenario's time model at ``dt_s`` if already built. ``controller``: a law from
+    ``machgust gla`` (its file or :class:`~machgust.gla.controller.Controller`) closed around the model in
+    the FMU, sampled at its step; the command inputs stay (added to the law's) and the law's commands are
+    the outputs ``law_delta_<name>_cmd_rad``.
 
     Examples
     --------
@@ -74,11 +80,16 @@ def export_fmu(scenario: Scenario, path: str | PathLike[str], *, fmi_version: in
     >>> fmu.fmi_version, fmu.path.suffix
     (3, '.fmu')
     """
+    from machgust.gla.controller import read_controller
     from machgust.integrations.fmu.export import scenario_fmu
 
     if not str(path).endswith(".fmu"):
         raise InputError(f"-o: {path} must end in .fmu")
-    return scenario_fmu(scenario, Path(path), fmi_version=fmi_version, dt_s=dt_s, time_model=model)
+    ctl = controller if isinstance(controller, Controller) or controller is None else read_controller(controller)
+    if ctl is not None and dt_s is not None and abs(dt_s - ctl.dt_s) > 1e-12 * ctl.dt_s:
+        raise InputError(f"--dt-s: {dt_s:g} s; an FMU with --controller steps at the controller's {ctl.dt_s:g} s")
+    step = dt_s if dt_s is not None else (ctl.dt_s if ctl is not None else 0.005)
+    return scenario_fmu(scenario, Path(path), fmi_version=fmi_version, dt_s=step, time_model=model, controller=ctl)
 
 
 @dataclass(frozen=True)
@@ -123,14 +134,29 @@ class Cosimulation:
     summary: dict[str, Any]
 
 
-def cosim(scenario: Scenario, *, aircraft: str = "generated", duration_s: float = 60.0, dt_s: float = 1.0 / 120.0,
+def cosim(scenario: Scenario, *, aircraft: str = "generated", duration_s: float = 60.0, dt_s: float | None = None,
           seed: int = 0, discrete_gust_h_ft: float | None = None, elastic: bool = True,
-          log_path: str | PathLike[str] | None = None) -> Cosimulation:
+          log_path: str | PathLike[str] | None = None, controller: str | PathLike[str] | Controller | None = None,
+          pilot_csv: str | PathLike[str] | None = None, gust: bool = True) -> Cosimulation:
     """Return a run of JSBSim's rigid-body dynamics with the aeroelastic block in the loop.
 
-    ``aircraft``: ``"generated"`` (written from the scenario) or a bundled JSBSim aircraft;
-    ``discrete_gust_h_ft``: a 1−cos gust of that gradient [ft] instead of turbulence; ``elastic`` False
-    turns the block's elastic and unsteady increments off. ``log_path``: write the run log (a new file).
+    ``aircraft``: ``"generated"`` (written from the scenario) or a bundled JSBSim aircraft; ``dt_s``: the
+    step [s] (default 1/120 s, or the controller's); ``discrete_gust_h_ft``: a 1−cos gust of that gradient
+    [ft] instead of turbulence; ``gust`` False: calm air; ``elastic`` False turns the block's elastic and
+    unsteady increments off. ``log_path``: write the run log (a new file).
+
+    ``controller``: a law from ``machgust gla`` (its file or :class:`~machgust.gla.controller.Controller`) in
+    the block's loop, sampled at its step. ``pilot_csv``: a pilot input, columns ``t_s`` and
+    ``elevator_cmd_norm`` (JSBSim's normalised pitch command added to the trim's, interpolated linearly
+    onto the steps, its last value held), which moves JSBSim's elevator and, with it, the block's control
+    named ``elevator``.
+
+    ``summary`` (the ``cosim --json`` object): ``aircraft``, ``trim`` {``alpha_deg``, ``throttle``,
+    ``elevator_deg``}, ``steps``, ``dt_s``, ``wall_s``, ``realtime_factor``, ``drift`` {``altitude_ft``,
+    ``mach``}, ``outputs`` (per block output its ``unit``, ``rms``, ``peak``), ``exchange``, ``log``,
+    ``elevator_control`` (the block's control that follows JSBSim's elevator, or None),
+    ``elevator_peak_deg`` (JSBSim's elevator from trim), ``controller`` (None, or {``file``, ``order``,
+    ``sensors``, ``commands``}).
 
     Examples
     --------
@@ -139,17 +165,28 @@ def cosim(scenario: Scenario, *, aircraft: str = "generated", duration_s: float 
     >>> run.summary["steps"]
     240
     """
+    from machgust.gla.controller import read_controller
     from machgust.integrations.jsbsim.cosim import cosim as run_cosim
 
     if log_path is not None and Path(log_path).exists():  # before the run, not after it
         raise InputError(f"--log: {log_path} already exists; not overwriting it")
-    r = run_cosim(scenario, aircraft, duration_s, dt_s, seed, discrete_gust_h_ft, elastic=elastic)
+    ctl = (controller if isinstance(controller, Controller) or controller is None
+           else read_controller(controller))
+    if dt_s is None:
+        dt_s = ctl.dt_s if ctl is not None else 1.0 / 120.0
+    pilot = None
+    if pilot_csv is not None:
+        if not (math.isfinite(duration_s) and duration_s > 0 and math.isfinite(dt_s) and dt_s > 0):
+            raise InputError("--duration-s and --dt-s must be > 0")
+        pilot = pilot_input(pilot_csv, int(round(duration_s / dt_s)), dt_s)
+    r = run_cosim(scenario, aircraft, duration_s, dt_s, seed, discrete_gust_h_ft, elastic=elastic, gust=gust,
+                  controller=ctl, elevator_cmd_norm=pilot)
     log = None
     if log_path is not None:
         from machgust.integrations.jsbsim.log import write_cosim_log
 
         log = str(write_cosim_log(log_path, scenario, r, seed=seed, discrete_gust_h_ft=discrete_gust_h_ft,
-                                  duration_s=duration_s))
+                                  duration_s=duration_s, gust=gust, controller=ctl, elevator_cmd_norm=pilot))
     summary = {
         "aircraft": r.aircraft,
         "trim": {"alpha_deg": r.alpha_deg, "throttle": r.throttle, "elevator_deg": r.elevator_deg},
@@ -161,8 +198,32 @@ def cosim(scenario: Scenario, *, aircraft: str = "generated", duration_s: float 
                     for i, (n, u) in enumerate(zip(r.names, r.units, strict=True))},
         "exchange": r.exchange,
         "log": log,
+        "elevator_control": r.elevator_control,
+        "elevator_peak_deg": None if r.elevator_rad is None else math.degrees(float(np.abs(r.elevator_rad).max())),
+        "controller": None if ctl is None else {
+            "file": None if isinstance(controller, Controller) else str(controller), "order": ctl.order,
+            "sensors": list(ctl.sensors), "commands": list(ctl.commands)},
     }
     return Cosimulation(r, summary)
+
+
+PILOT_COLUMNS = ("t_s", "elevator_cmd_norm")
+
+
+def pilot_input(path: str | PathLike[str], n: int, dt_s: float) -> np.ndarray:
+    """Return the pilot's ``elevator_cmd_norm`` of a CSV (columns :data:`PILOT_COLUMNS`) at the ``n`` steps
+    t = i·dt_s, interpolated linearly (its first and last values held outside its times)."""
+    from machgust.records.files import read_series_csv
+
+    def header_ok(p: Path, header: list[str], raw: list[str]) -> None:
+        if tuple(header) != PILOT_COLUMNS:
+            raise InputError(f"{p}:1: columns {raw} must be {','.join(PILOT_COLUMNS)}")
+
+    _, t, v = read_series_csv(path, what="pilot CSV", header_hint="'" + ",".join(PILOT_COLUMNS) + "'",
+                              check_header=header_ok)
+    if np.abs(v).max() > 1.0:
+        raise InputError(f"--pilot-csv: {path}: elevator_cmd_norm must lie in [-1, 1] (JSBSim's normalised command)")
+    return np.interp(np.arange(n) * dt_s, t, v[:, 0])
 
 
 def converge(scenario: Scenario, boxes: Sequence[int] | None = None, *, tolerance: float = 0.01,

@@ -227,7 +227,7 @@ def simulate_controller(scenario: Scenario, controller: str | PathLike[str] | Co
     tm = _at_step(model, ctl.dt_s, "the controller's step") if model is not None else time_model(scenario,
                                                                                                    dt_s=ctl.dt_s)
     ss_cl = closed_loop_state_space(tm.continuous, ctl)
-    dm_cl = closed_loop_discrete(tm.discrete, tm.continuous, ctl)
+    dm_cl = closed_loop_discrete(tm.discrete, ctl)
     turb = tm.turbulence
     plants = _plants(scenario, tm, turb.sigma_w_mps)
     fd = plants.fd

@@ -81,36 +81,38 @@ def realisation_errors(fa, table, b_ref_m: float, velocity_mps: float) -> np.nda
 
 @dataclass(frozen=True)
 class Assembly:
-    """What :func:`add_controls` needs of the free model's assembly (see :func:`assemble_free`).
+    """What :func:`add_controls` needs of a model's assembly (:func:`~machgust.timedomain.statespace.assemble_free`
+    or :func:`~machgust.timedomain.statespace.assemble_cosim`).
 
-    ``inv``: (M − D2_hh/b)⁻¹ (n_h, n_h); ``acc``, ``acc_w``: ä per state (n_h, n_x) and per zone gust
-    (n_h, n_z); ``phi``: mode shapes at the c.g. and the pilot (n_h, 2); ``inertial``: the loads'
-    d'Alembert rows (n_L, n_h); ``bg``: the zones' lag input (n_l, n_z).
+    ``modes``: the table's modes that are states, in state order (the model's states are their
+    coordinates, their rates, then the lag states); ``n_in``: the inputs before the commands; ``b``:
+    b_ref [m]; ``inv``: (M − D2/b)⁻¹ over those modes; ``phi``: their shapes at the c.g. and the pilot
+    (n_m, 2); ``forces``: the outputs that are aerodynamic force rows, (output index, table row, extra
+    ä coefficients over the state modes (the d'Alembert rows of loads, n_m), scale of the row);
+    ``hinge_c``, ``hinge_d``: the hinge-moment outputs without the deflection terms (n_c, n_x), (n_c, n_in).
     """
 
-    n_h: int
-    n_z: int
+    modes: np.ndarray
+    n_in: int
     b: float
-    u: float
     inv: np.ndarray
-    acc: np.ndarray
-    acc_w: np.ndarray
     phi: np.ndarray
-    inertial: np.ndarray
-    bg: np.ndarray
+    forces: tuple[tuple[int, int, np.ndarray, float], ...]
+    hinge_c: np.ndarray
+    hinge_d: np.ndarray
 
 
 def add_controls(A, B, C, D, names, units, state_names, fa, table, act: Actuators, asm: Assembly):
-    """Return (A, B, C, D, names, units, state_names) of the free model with the actuator states
-    [δ, δ̇] (after the lag states), the command inputs (after the zones) and the control outputs appended
-    (the module docstring); every other entry is left as it was."""
+    """Return (A, B, C, D, names, units, state_names) of the model with the actuator states [δ, δ̇]
+    (after the lag states), the command inputs (after the model's other inputs) and the control outputs
+    appended (the module docstring); every other entry is left as it was."""
     if act.names != table.controls:
         raise InputError(f"controls: actuators {act.names} do not match the table's controls {table.controls}")
-    n_h, n_z, b, u = asm.n_h, asm.n_z, asm.b, asm.u
+    m, n_in, b = asm.modes, asm.n_in, asm.b
+    n_m = m.size
     n_c = len(act.names)
     cc = table.control_columns
-    zc = table.zone_columns
-    d0, d1, d2, c_lag = fa.d0, fa.d1, fa.d2, fa.c_lag
+    d0, d1, d2 = fa.d0, fa.d1, fa.d2
     om2 = act.omega_rad_s**2
     two_zw = 2.0 * act.damping * act.omega_rad_s
     n_x0 = A.shape[0]
@@ -122,56 +124,49 @@ def add_controls(A, B, C, D, names, units, state_names, fa, table, act: Actuator
         return (np.hstack([d0[rows, cc] - d2[rows, cc] * om2, d1[rows, cc] - d2[rows, cc] * two_zw]),
                 d2[rows, cc] * om2)
 
-    h = slice(0, n_h)
-    f_d, f_c = delta_terms(h)
+    f_d, f_c = delta_terms(m)
     acc_d = asm.inv @ f_d  # ä per [δ, δ̇]
     acc_c = asm.inv @ f_c  # ä per δ_cmd
     A2 = np.zeros((n_x, n_x))
-    B2 = np.zeros((n_x, n_z + n_c))
+    B2 = np.zeros((n_x, n_in + n_c))
     A2[:n_x0, :n_x0] = A
-    B2[:n_x0, :n_z] = B
-    A2[n_h : 2 * n_h, n_x0:] = acc_d
-    B2[n_h : 2 * n_h, n_z:] = acc_c
-    A2[2 * n_h : n_x0, sr] = fa.b_lag[:, cc]  # lag states driven by δ̇ (a state)
+    B2[:n_x0, :n_in] = B
+    A2[n_m : 2 * n_m, n_x0:] = acc_d
+    B2[n_m : 2 * n_m, n_in:] = acc_c
+    A2[2 * n_m : n_x0, sr] = fa.b_lag[:, cc]  # lag states driven by δ̇ (a state)
     A2[sd, sr] = np.eye(n_c)
     A2[sr, sd] = -np.diag(om2)
     A2[sr, sr] = -np.diag(two_zw)
-    B2[sr, n_z:] = np.diag(om2)
+    B2[sr, n_in:] = np.diag(om2)
     C2 = np.zeros((C.shape[0], n_x))
-    D2 = np.zeros((C.shape[0], n_z + n_c))
-    C2[:, :n_x0], D2[:, :n_z] = C, D
+    D2 = np.zeros((C.shape[0], n_in + n_c))
+    C2[:, :n_x0], D2[:, :n_in] = C, D
     for i, n in enumerate(names):
         if n in ("cg_accel_g", "pilot_accel_g"):
             j = ("cg_accel_g", "pilot_accel_g").index(n)
             C2[i, n_x0:] = asm.phi[:, j] @ acc_d / G0_MPS2
-            D2[i, n_z:] = asm.phi[:, j] @ acc_c / G0_MPS2
-    for i, n in enumerate(table.load_names):
-        r = n_h + i
-        row = names.index(n)
-        ddot = d2[r, :n_h] / b - asm.inertial[i]
+            D2[i, n_in:] = asm.phi[:, j] @ acc_c / G0_MPS2
+    for row, r, extra, scale in asm.forces:
+        ddot = d2[r, m] / b + extra
         fd, fc = delta_terms(slice(r, r + 1))
-        C2[row, n_x0:] = fd[0] + ddot @ acc_d
-        D2[row, n_z:] = fc[0] + ddot @ acc_c
+        C2[row, n_x0:] = (fd[0] + ddot @ acc_d) * scale
+        D2[row, n_in:] = (fc[0] + ddot @ acc_c) * scale
     rows_c, rows_d = [], []
     new_names, new_units = [], []
     for j, nm in enumerate(act.names):
         e_d, e_r = np.zeros(n_x), np.zeros(n_x)
         e_d[n_x0 + j], e_r[n_x0 + n_c + j] = 1.0, 1.0
         r = table.hinge_rows.start + j
-        ddot = d2[r, :n_h] / b
-        hx = np.zeros(n_x)
-        hx[:n_h] = d0[r, :n_h] / b
-        hx[n_h : 2 * n_h] = d1[r, :n_h] / b
-        hx[2 * n_h : n_x0] = c_lag[r]
+        ddot = d2[r, m] / b
         fd, fc = delta_terms(slice(r, r + 1))
-        hx[n_x0:] = fd[0]
-        hx[:n_x0] += ddot @ asm.acc
-        hx[n_x0:] += ddot @ acc_d
-        hd = np.zeros(n_z + n_c)
-        hd[:n_z] = (d0[r, zc] + c_lag[r] @ asm.bg) / u + ddot @ asm.acc_w
-        hd[n_z:] = fc[0] + ddot @ acc_c
+        hx = np.zeros(n_x)
+        hx[:n_x0] = asm.hinge_c[j]
+        hx[n_x0:] = fd[0] + ddot @ acc_d
+        hd = np.zeros(n_in + n_c)
+        hd[:n_in] = asm.hinge_d[j]
+        hd[n_in:] = fc[0] + ddot @ acc_c
         rows_c += [e_d, e_r, hx]
-        rows_d += [np.zeros(n_z + n_c), np.zeros(n_z + n_c), hd]
+        rows_d += [np.zeros(n_in + n_c), np.zeros(n_in + n_c), hd]
         new_names += [f"delta_{nm}_rad", f"delta_rate_{nm}_rad_s", f"hinge_moment_{nm}_Nm"]
         new_units += ["rad", "rad/s", "N*m"]
     C2 = np.vstack([C2, np.array(rows_c)])

@@ -255,15 +255,19 @@ def assemble_free(model, table: AeroTable, fa: FittedAero, *, b_ref_m: float, ve
         c_rows.append(phi[:, j][None] @ acc / G0_MPS2)
         d_rows.append(phi[:, j][None] @ acc_w / G0_MPS2)
     inertial = inertial_rows(model, table.load_names)
-    for i, (n, un) in enumerate(zip(table.load_names, table.load_units, strict=True)):
-        r = n_h + i
+
+    def force_row(r: int, extra: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Row r of f = (1/b)(D0 a + D1 ȧ + D2 ä) + C ξ + gust, with extra d'Alembert terms on ä."""
         row_x = np.zeros(n_x)
         row_x[:n_h] = d0[r, :n_h] / b
         row_x[n_h : 2 * n_h] = d1[r, :n_h] / b
         row_x[2 * n_h :] = c_lag[r]
-        ddot = d2[r, :n_h] / b - inertial[i]  # ä enters through apparent mass and d'Alembert forces
+        ddot = d2[r, :n_h] / b + extra  # ä enters through apparent mass and d'Alembert forces
         row_x += ddot @ acc
-        row_w = (d0[r, zc] + c_lag[r] @ bg) / u + ddot @ acc_w
+        return row_x, (d0[r, zc] + c_lag[r] @ bg) / u + ddot @ acc_w
+
+    for i, (n, un) in enumerate(zip(table.load_names, table.load_units, strict=True)):
+        row_x, row_w = force_row(n_h + i, -inertial[i])
         names.append(n)
         units.append(un)
         c_rows.append(row_x[None])
@@ -274,7 +278,10 @@ def assemble_free(model, table: AeroTable, fa: FittedAero, *, b_ref_m: float, ve
     if table.n_controls:
         from machgust.timedomain.controls import Actuators, Assembly, add_controls
 
-        asm = Assembly(n_h, n_z, b, u, inv, acc, acc_w, phi, inertial, bg)
+        hinge = [force_row(table.hinge_rows.start + j, np.zeros(n_h)) for j in range(table.n_controls)]
+        forces = tuple((names.index(n), n_h + i, -inertial[i], 1.0) for i, n in enumerate(table.load_names))
+        asm = Assembly(np.arange(n_h), n_z, b, inv, phi, forces, np.array([hc for hc, _ in hinge]),
+                       np.array([hd for _, hd in hinge]))
         A, B, C, D, names, units, state_names = add_controls(A, B, C, D, names, units, state_names, fa, table,
                                                              Actuators.of(controls), asm)
         n_x = A.shape[0]
@@ -434,7 +441,7 @@ COSIM_UNITS = ("rad", "m/s", "rad/s", "m/s2", "rad/s2")
 
 
 def assemble_cosim(model, table: AeroTable, fa: FittedAero, *, b_ref_m: float, velocity_mps: float,
-                   pilot_x_m: float | None = None) -> StateSpaceModel:
+                   pilot_x_m: float | None = None, controls: Sequence = ()) -> StateSpaceModel:
     """Return the co-simulation block: rigid plunge and pitch are INPUTS (from the flight-dynamics
     model), the flexible modes and the lag states are states.
 
@@ -444,6 +451,12 @@ def assemble_cosim(model, table: AeroTable, fa: FittedAero, *, b_ref_m: float, v
     ``pitch_moment_Nm`` (nose-up, about the c.g.) — the whole unsteady aerodynamic force on the rigid
     modes, rigid, elastic and gust parts — then the flexible modal coordinates, the accelerations and
     the loads, as in :func:`assemble_free`.
+
+    With ``controls`` (the table's :class:`~machgust.scenario.controls.ControlSurface` entries), as in
+    :func:`assemble_free`: each actuator's [δ, δ̇] after the lag states, the commands
+    ``delta_<name>_cmd_rad`` as inputs after the rigid motion, and the control outputs (deflection, rate,
+    hinge moment); the deflection's lift and moment are in ``lift_N`` and ``pitch_moment_Nm``. Without
+    them the control columns are left out (δ = 0).
     """
     n_h, n_z = table.n_modes, table.zones.x_ref_m.size
     if n_h < 2 or model.names[:2] != ("plunge", "pitch"):
@@ -526,5 +539,19 @@ def assemble_cosim(model, table: AeroTable, fa: FittedAero, *, b_ref_m: float, v
         D.append(du)
     state_names = ([f"q_{n}" for n in model.names[2:]] + [f"qdot_{n}" for n in model.names[2:]]
                    + [f"lag_{i + 1}" for i in range(n_l)])
-    return StateSpaceModel(A, B, np.vstack(C), np.vstack(D), tuple(state_names), tuple(names), tuple(units),
+    c_out, d_out = np.vstack(C), np.vstack(D)
+    if controls and table.n_controls:
+        from machgust.timedomain.controls import Actuators, Assembly, add_controls
+
+        n_c = table.n_controls
+        hc, hd = force_rows(np.arange(table.hinge_rows.start, table.hinge_rows.stop), np.zeros((n_c, n_h)))
+        forces = [(0, 0, np.zeros(n_f), 1.0), (1, 1, np.zeros(n_f), b)]
+        if table.load_names:
+            forces += [(names.index(n), n_h + i, -inertial[i, f], 1.0) for i, n in enumerate(table.load_names)]
+        asm = Assembly(np.arange(2, n_h), n_in, b, inv, phi[f], tuple(forces), hc, hd)
+        A, B, c_out, d_out, names, units, state_names = add_controls(A, B, c_out, d_out, names, units, state_names,
+                                                                     fa, table, Actuators.of(controls), asm)
+    elif controls:
+        raise InputError("cosim block: controls given but the GAF table has no control columns")
+    return StateSpaceModel(A, B, c_out, d_out, tuple(state_names), tuple(names), tuple(units),
                            table.zones.delays_s(velocity_mps), float(velocity_mps), fa.fit, table, fa)

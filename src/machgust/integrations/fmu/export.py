@@ -495,11 +495,14 @@ def export_fmu(model: DiscreteModel, turb: TurbulenceBake, path: str | Path, *, 
 
 
 def scenario_fmu(scenario: Scenario, path: str | Path, *, fmi_version: int = 2, dt_s: float = 0.005,
-                 time_model: TimeModel | None = None) -> ExportResult:
+                 time_model: TimeModel | None = None, controller=None) -> ExportResult:
     """Return the :class:`ExportResult` of exporting ``scenario``'s time model at ``dt_s`` [s] with its
     turbulence baked in.
 
-    ``time_model``: the scenario's ``build_time_model(scenario, dt_s=dt_s)`` if already built."""
+    ``time_model``: the scenario's ``build_time_model(scenario, dt_s=dt_s)`` if already built.
+    ``controller``: a law (:class:`~machgust.gla.controller.Controller`, at step ``dt_s``) closed around the
+    model inside the FMU (:func:`machgust.gla.loop.closed_loop_discrete`): the command inputs stay, added to
+    the law's, and the law's commands are the outputs ``law_delta_<name>_cmd_rad``."""
     from machgust.gust.turbulence import discretize_filter, turbulence_filter
     from machgust.timedomain.model import build_time_model
 
@@ -508,9 +511,14 @@ def scenario_fmu(scenario: Scenario, path: str | Path, *, fmi_version: int = 2, 
     tm = build_time_model(scenario, dt_s=dt_s) if time_model is None else time_model
     if abs(tm.discrete.dt_s - dt_s) > 1e-12 * dt_s:
         raise InputError(f"time_model: dt {tm.discrete.dt_s:g} s differs from --dt-s {dt_s:g} s")
+    model = tm.discrete
+    if controller is not None:
+        from machgust.gla.loop import closed_loop_discrete
+
+        model = closed_loop_discrete(model, controller, external_commands=True)
     turb = tm.turbulence
     kind = "von_karman" if turb.spectrum == "von_karman" else "dryden"
     unit = discretize_filter(turbulence_filter(kind, 1.0, turb.scale_m, scenario.flight.velocity_mps), dt_s)
     bake = TurbulenceBake(unit, turb.sigma_w_mps, turb.scale_m, turb.spectrum)
     name = model_identifier(Path(scenario.source).stem)
-    return export_fmu(tm.discrete, bake, path, fmi_version=fmi_version, name=name)
+    return export_fmu(model, bake, path, fmi_version=fmi_version, name=name)

@@ -5,7 +5,8 @@ What the generated aircraft models (and what it leaves to machgust, see :mod:`ma
 - mass, c.g. and pitch inertia of the structural model (:class:`~machgust.structure.ModalModel`);
   roll and yaw inertia from the point masses' spanwise arms (I_zz = I_xx + I_yy, thin aircraft);
 - lift and pitching moment about the c.g., linear in α, q and α̇ at the flight Mach number:
-  CL = CL0 + CLα α + (CLq q + CLα̇ α̇)·c/2U + CLδe δe, CM likewise (JSBSim's ``aero/ci2vel`` = c/2U);
+  CL = CL0 + CLα α + (CLq q + CLα̇ α̇)·c/2U + CLδe δe, CM likewise (JSBSim's ``aero/ci2vel`` = c/2U),
+  δe the Mach box's control named ``elevator`` when the scenario has one (:func:`rigid_aero`);
 - a drag polar CD = CD0 + K (CL0 + CLα α)², K = 1/CLα (no leading-edge suction, supersonic);
 - four turbine engines with flat thrust tables (thrust = throttle × rated thrust) and no fuel burn,
   rated at 2.5 × the estimated cruise drag per engine (the spool law makes thrust grow faster than
@@ -78,15 +79,34 @@ class GeneratedAircraft:
     rated_thrust_n: float
 
 
-def rigid_aero(scenario, x_cg_m: float) -> RigidAero:
-    """Return the quasi-steady rigid coefficients of ``scenario`` at its Mach number, about ``x_cg_m``."""
+ELEVATOR = "elevator"
+"""The scenario's ``[[controls]]`` entry that JSBSim's elevator stands for (by name), if it has one."""
+
+
+def elevator_control(scenario) -> str | None:
+    """Return the name of the scenario's control that follows JSBSim's elevator (:data:`ELEVATOR`), or None."""
+    return ELEVATOR if any(c.name == ELEVATOR for c in scenario.controls) else None
+
+
+def rigid_aero(scenario, x_cg_m: float, mass_kg: float | None = None) -> RigidAero:
+    """Return the quasi-steady rigid coefficients of ``scenario`` at its Mach number, about ``x_cg_m``.
+
+    CLδe, CMδe are the Mach box's steady ones of the control named :data:`ELEVATOR` when the scenario
+    has it (the surface the co-simulation block deflects with JSBSim's elevator), else the assumed
+    :data:`ELEVATOR_CL`, :data:`ELEVATOR_ARM`. CM0 = −CMα α₁ with α₁ the α that carries the weight
+    (``mass_kg``, default the structural model's) at the flight condition: the aircraft trims there with
+    the elevator near zero, as a cambered or fuel-trimmed transport does (a flap elevator of the Mach
+    box alone could not reach the trim of a flat plate within its travel).
+    """
     from machgust.aero.coefficients import aero_from_scenario, rigid_coefficients
 
     ref = scenario.reference
     setup = aero_from_scenario(scenario)
     c = ref.chord_m
     k_b = K_SMALL * 2.0 * ref.b_ref_m / c  # rigid_coefficients' k is on b_ref; K_SMALL is on c/2
-    rc = rigid_coefficients(setup, [k_b], ref.area_m2, x_cg_m, c)
+    elev = elevator_control(scenario)
+    surfaces = [ctl for ctl in scenario.controls if ctl.name == elev]
+    rc = rigid_coefficients(setup, [k_b], ref.area_m2, x_cg_m, c, controls=surfaces)
     kc = 2.0 * K_SMALL  # ωc/U
     cl_p, cm_p = rc.cl[0, 0], rc.cm[0, 0]
     cl_h, cm_h = rc.cl[0, 1], rc.cm[0, 1]
@@ -94,10 +114,21 @@ def rigid_aero(scenario, x_cg_m: float) -> RigidAero:
     cm_ad = 2.0 * cm_h.real / kc**2
     cl_q = 2.0 * cl_p.imag / kc - cl_ad
     cm_q = 2.0 * cm_p.imag / kc - cm_ad
-    cl_de = ELEVATOR_CL * rc.cl_alpha
-    return RigidAero(cl0=0.0, cl_alpha=rc.cl_alpha, cl_q=float(cl_q), cl_alphadot=float(cl_ad), cm0=0.0,
+    if surfaces:
+        assert rc.cl_delta is not None and rc.cm_delta is not None  # rigid_coefficients with controls
+        cl_de, cm_de = float(rc.cl_delta[0, 0].real), float(rc.cm_delta[0, 0].real)
+    else:
+        cl_de = ELEVATOR_CL * rc.cl_alpha
+        cm_de = -ELEVATOR_ARM * cl_de
+    if mass_kg is None:
+        from machgust.structure.modes import scenario_modal_model
+
+        mass_kg = scenario_modal_model(scenario).mass_kg
+    alpha_1 = mass_kg * 9.80665 / (scenario.flight.dynamic_pressure_pa * ref.area_m2) / rc.cl_alpha
+    return RigidAero(cl0=0.0, cl_alpha=rc.cl_alpha, cl_q=float(cl_q), cl_alphadot=float(cl_ad),
+                     cm0=-rc.cm_alpha * alpha_1,
                      cm_alpha=rc.cm_alpha, cm_q=float(cm_q), cm_alphadot=float(cm_ad), cl_de=cl_de,
-                     cm_de=-ELEVATOR_ARM * cl_de, cd0=CD0, k_induced=1.0 / rc.cl_alpha)
+                     cm_de=cm_de, cd0=CD0, k_induced=1.0 / rc.cl_alpha)
 
 
 def write_aircraft(scenario, out_dir: str | Path, model=None, aero: RigidAero | None = None) -> GeneratedAircraft:
@@ -110,7 +141,7 @@ def write_aircraft(scenario, out_dir: str | Path, model=None, aero: RigidAero | 
     if model is None:
         model = scenario_modal_model(scenario)
     x_cg = model.x_cg_m
-    aero = rigid_aero(scenario, x_cg) if aero is None else aero
+    aero = rigid_aero(scenario, x_cg, model.mass_kg) if aero is None else aero
     fl, ref = scenario.flight, scenario.reference
     name = "machgust_" + "".join(ch if ch.isalnum() else "_" for ch in scenario.name)
     out = Path(out_dir)

@@ -87,6 +87,7 @@ from machgust.timedomain._blas import single_blas_thread
 if TYPE_CHECKING:
     import jsbsim
 
+    from machgust.gla.controller import Controller
     from machgust.timedomain._native import CompiledStepper
     from machgust.timedomain.discrete import DiscreteModel, Stepper
 
@@ -116,6 +117,10 @@ class CosimResult:
     """The block's :class:`~machgust.timedomain.discrete.DiscreteModel` (None for a rigid run)."""
     exchange: str = "rigid"
     """How the loop body ran: ``c-extension``, ``python-ctypes``, ``python-numpy`` or ``rigid``."""
+    elevator_rad: np.ndarray | None = None
+    """JSBSim's elevator position relative to trim each step, as the block read it [rad] (n,)."""
+    elevator_control: str | None = None
+    """The block's control that follows JSBSim's elevator (None: the block has none)."""
 
 
 def gust_record(scenario, n: int, dt_s: float, seed: int, discrete_gust_h_ft: float | None) -> np.ndarray:
@@ -137,20 +142,27 @@ def gust_record(scenario, n: int, dt_s: float, seed: int, discrete_gust_h_ft: fl
 
 def cosim(scenario, aircraft: str = "generated", duration_s: float = 60.0, dt_s: float = 1.0 / 120.0,
           seed: int = 0, discrete_gust_h_ft: float | None = None, elastic: bool = True,
-          gust: bool = True, exchange: str = "auto") -> CosimResult:
+          gust: bool = True, exchange: str = "auto", controller: Controller | None = None,
+          elevator_cmd_norm: np.ndarray | None = None) -> CosimResult:
     """Return a co-simulation run of ``scenario`` in JSBSim's ``aircraft`` (see the module docstring).
 
     ``exchange``: ``"auto"`` (the compiled loop body when it builds, else Python) or ``"python"``
     (the Python loop body; the same bits as the compiled one when the ctypes stepper is there).
+    ``controller``: a law (:mod:`machgust.gla.controller`) in the block's loop, sampled at its step (which
+    must be ``dt_s``): its commands add to the block's command inputs. ``elevator_cmd_norm``: a pilot
+    input, JSBSim's normalised pitch command added to the trim's each step (n,), which moves JSBSim's
+    elevator and through it the block's (:func:`~machgust.integrations.jsbsim.aircraft.elevator_control`).
     """
     if exchange not in ("auto", "python"):
         raise InputError(f"exchange: {exchange!r} is not 'auto' or 'python'")
     with single_blas_thread():
-        return _cosim(scenario, aircraft, duration_s, dt_s, seed, discrete_gust_h_ft, elastic, gust, exchange)
+        return _cosim(scenario, aircraft, duration_s, dt_s, seed, discrete_gust_h_ft, elastic, gust, exchange,
+                      controller, elevator_cmd_norm)
 
 
 def _cosim(scenario, aircraft: str, duration_s: float, dt_s: float, seed: int, discrete_gust_h_ft: float | None,
-           elastic: bool, gust: bool, exchange: str) -> CosimResult:
+           elastic: bool, gust: bool, exchange: str, controller: Controller | None = None,
+           elevator_cmd_norm: np.ndarray | None = None) -> CosimResult:
     if not (math.isfinite(duration_s) and duration_s > 0):
         raise InputError(f"--duration-s: {duration_s} must be > 0")
     if not (math.isfinite(dt_s) and dt_s > 0):
@@ -158,9 +170,17 @@ def _cosim(scenario, aircraft: str, duration_s: float, dt_s: float, seed: int, d
     if elastic and scenario.structure is None:
         raise ModelError(f"cosim: elastic increments for {aircraft} need the scenario's machgust model; "
                          f"{scenario.source} has no [structure] (run with --rigid for plain JSBSim)")
+    if controller is not None and not elastic:
+        raise InputError("--controller: the law runs in the block's loop; not with --rigid")
+    if controller is not None and abs(controller.dt_s - dt_s) > 1e-12 * dt_s:
+        raise InputError(f"--dt-s: {dt_s:g} s; a --controller run steps at the controller's {controller.dt_s:g} s")
     fl = scenario.flight
     n = int(round(duration_s / dt_s))
-    block = _increment_block(scenario, dt_s) if elastic else None
+    if elevator_cmd_norm is not None:
+        elevator_cmd_norm = np.asarray(elevator_cmd_norm, float)
+        if elevator_cmd_norm.shape != (n,) or not np.all(np.isfinite(elevator_cmd_norm)):
+            raise InputError(f"elevator_cmd_norm: {n} finite values expected (one per step)")
+    block = _increment_block(scenario, dt_s, controller) if elastic else None
     tmp = Path(tempfile.mkdtemp(prefix="machgust_cosim_"))
     try:
         fdm, (alpha, throttle, elev), x_cg = prepare_fdm(scenario, aircraft, tmp, dt_s)
@@ -169,13 +189,24 @@ def _cosim(scenario, aircraft: str, duration_s: float, dt_s: float, seed: int, d
         nodes = _property_nodes(fdm, aircraft, (
             "atmosphere/gust-down-fps", "external_reactions/machgust_lift/magnitude",
             "external_reactions/machgust_moment/magnitude-lbsft", "position/h-sl-ft", "velocities/mach",
-            "accelerations/Nz", *_SIGNALS))
+            "accelerations/Nz", "fcs/elevator-cmd-norm", *_SIGNALS))
         g_node = nodes["atmosphere/gust-down-fps"]
         nz, h_node, m_node = nodes["accelerations/Nz"], nodes["position/h-sl-ft"], nodes["velocities/mach"]
         h0, m0, nz0 = h_node.get_double_value(), m_node.get_double_value(), nz.get_double_value()
         run = fdm.run
         names: tuple[str, ...]
         units: tuple[str, ...]
+        if elevator_cmd_norm is not None:  # the pilot's input on top of the trim's command
+            cmd0 = nodes["fcs/elevator-cmd-norm"].get_double_value()
+            pilot = [float(v) for v in cmd0 + elevator_cmd_norm]
+            set_cmd = nodes["fcs/elevator-cmd-norm"].set_double_value
+
+            def run() -> None:  # type: ignore[misc]  # JSBSim's step with this step's pilot command
+                set_cmd(pilot[steps[0]])
+                steps[0] += 1
+                fdm.run()
+
+            steps = [0]
         if block is None:
             y = np.empty((n, 1))
             t0 = time.perf_counter()
@@ -186,7 +217,7 @@ def _cosim(scenario, aircraft: str, duration_s: float, dt_s: float, seed: int, d
             wall = time.perf_counter() - t0
             names, units = ("cg_accel_g",), ("g",)
         else:
-            y, u, how = _elastic_loop(block, nodes, run, w, gust_down_fps, n, dt_s, exchange)
+            y, u, how, elev_rad = _elastic_loop(block, nodes, run, w, gust_down_fps, n, dt_s, exchange)
             wall = block.wall_s
             names, units = block.stepper.model.output_names, block.stepper.model.output_units
         dh, dm = h_node.get_double_value() - h0, m_node.get_double_value() - m0
@@ -196,7 +227,7 @@ def _cosim(scenario, aircraft: str, duration_s: float, dt_s: float, seed: int, d
         return CosimResult(aircraft, alpha, throttle, elev, n, dt_s, wall, dh, dm, np.arange(n) * dt_s, w,
                            tuple(names), tuple(units), y)
     return CosimResult(aircraft, alpha, throttle, elev, n, dt_s, wall, dh, dm, np.arange(n) * dt_s, w,
-                       tuple(names), tuple(units), y, u, block.stepper.model, how)
+                       tuple(names), tuple(units), y, u, block.stepper.model, how, elev_rad, block.elevator)
 
 
 def _property_nodes(fdm: jsbsim.FGFDMExec, aircraft: str, props: tuple[str, ...]) -> dict[str, jsbsim.FGPropertyNode]:
@@ -256,12 +287,19 @@ class _Block:
     velocity_mps: float
     mass_kg: float
     iyy_kgm2: float
+    elevator: str | None = None
+    """The control whose command follows JSBSim's elevator (None: none)."""
+    elevator_input: int = -1
+    """Its command's index among the block's inputs after the rigid motion (−1: none)."""
+    n_commands: int = 0
     wall_s: float = 0.0
 
 
-def _increment_block(scenario, dt_s: float) -> _Block:
-    """Return the co-simulation block (:func:`machgust.timedomain.statespace.assemble_cosim`) at ``dt_s``."""
-    from machgust.integrations.jsbsim.aircraft import rigid_aero
+def _increment_block(scenario, dt_s: float, controller: Controller | None = None) -> _Block:
+    """Return the co-simulation block (:func:`machgust.timedomain.statespace.assemble_cosim`) at ``dt_s``,
+    with the scenario's control surfaces (command inputs after the rigid motion) and ``controller``'s law
+    closed around it (:func:`machgust.gla.loop.closed_loop_discrete`, its commands added to the inputs')."""
+    from machgust.integrations.jsbsim.aircraft import elevator_control, rigid_aero
     from machgust.structure.modes import scenario_modal_model
     from machgust.timedomain._native import compiled_stepper
     from machgust.timedomain.discrete import Stepper
@@ -273,22 +311,30 @@ def _increment_block(scenario, dt_s: float) -> _Block:
     model = scenario_modal_model(scenario)
     assert tm.continuous.aero is not None  # build_time_model keeps its fitted aerodynamics
     blk = assemble_cosim(model, tm.continuous.table, tm.continuous.aero, b_ref_m=ref.b_ref_m,
-                         velocity_mps=fl.velocity_mps)
-    d = discretize(blk, dt_s, other_inputs=tuple(zip(COSIM_INPUTS, COSIM_UNITS, strict=True)))
+                         velocity_mps=fl.velocity_mps, controls=scenario.controls)
+    cmds = tuple((f"delta_{c.name}_cmd_rad", "rad") for c in scenario.controls)
+    d = discretize(blk, dt_s, other_inputs=tuple(zip(COSIM_INPUTS, COSIM_UNITS, strict=True)) + cmds)
+    if controller is not None:
+        from machgust.gla.loop import closed_loop_discrete
+
+        d = closed_loop_discrete(d, controller, external_commands=True)
     stepper = compiled_stepper(d) or Stepper(d)  # the C step when gcc is there (same arithmetic)
+    elev = elevator_control(scenario)
+    je = [c.name for c in scenario.controls].index(elev) if elev is not None else -1
     # The rigid modes' generalized masses: plunge a = h (unit translation), pitch a = b·θ.
-    return _Block(stepper, rigid_aero(scenario, model.x_cg_m), fl.dynamic_pressure_pa, ref.area_m2,
+    return _Block(stepper, rigid_aero(scenario, model.x_cg_m, model.mass_kg), fl.dynamic_pressure_pa, ref.area_m2,
                   ref.chord_m, fl.velocity_mps, float(model.gen_mass[0]),
-                  float(model.gen_mass[1]) * ref.b_ref_m**2)
+                  float(model.gen_mass[1]) * ref.b_ref_m**2, elev, je, len(cmds))
 
 
 
-_SIGNALS = ("velocities/q-rad_sec", "attitude/theta-rad", "aero/alpha-rad", "aero/alphadot-rad_sec")
+_SIGNALS = ("velocities/q-rad_sec", "attitude/theta-rad", "aero/alpha-rad", "aero/alphadot-rad_sec",
+            "fcs/elevator-pos-rad")
 """JSBSim's rigid-body signals the exchange reads each step, in the order it takes them."""
 
 
 def _elastic_loop(block: _Block, nodes, run, w, gust_down_fps, n: int, dt_s: float,
-                  exchange: str = "auto") -> tuple[np.ndarray, np.ndarray, str]:
+                  exchange: str = "auto") -> tuple[np.ndarray, np.ndarray, str, np.ndarray]:
     """Run JSBSim with machgust's increments (see the module docstring for the decomposition).
 
     Each step, before JSBSim advances: the block takes the gust at x = 0 and JSBSim's rigid motion
@@ -302,7 +348,13 @@ def _elastic_loop(block: _Block, nodes, run, w, gust_down_fps, n: int, dt_s: flo
     quasi-steady part (the same derivatives for the generated aircraft; for the Concorde JSBSim's tables
     stand in for them, see the module docstring), so nothing counts twice.
 
-    Returns (outputs (n, n_y), block inputs (n, 6), how the loop body ran). The loop body is the
+    JSBSim's elevator position relative to trim is the command of the block's elevator control (if it
+    has one, :func:`~machgust.integrations.jsbsim.aircraft.elevator_control`; its other commands are 0
+    unless a law is closed around the block), and the quasi-steady part subtracted includes
+    qS·CLδe·Δδe (CM likewise), JSBSim's own elevator term for the generated aircraft.
+
+    Returns (outputs (n, n_y), block inputs (n, n_in), how the loop body ran, JSBSim's elevator relative
+    to trim (n,) [rad]). The loop body is the
     compiled extension (:mod:`machgust.integrations.jsbsim._native`) when it builds and ``exchange`` is
     ``"auto"``, else Python; both do the same operations in the same order.
     """
@@ -315,22 +367,23 @@ def _elastic_loop(block: _Block, nodes, run, w, gust_down_fps, n: int, dt_s: flo
     out = np.empty((n, len(model.output_names)))
     inp = np.empty((n, len(model.input_names)))
     x = _Exchange(block, model, nodes["attitude/theta-rad"].get_double_value(),
-                  nodes["aero/alpha-rad"].get_double_value())
+                  nodes["aero/alpha-rad"].get_double_value(), nodes["fcs/elevator-pos-rad"].get_double_value())
+    elev = np.empty(n)
     gdl = np.ascontiguousarray(gust_down_fps, float)
     ext = _cosim_ext() if exchange == "auto" else None
     set_l, set_m, set_g = lift.set_double_value, moment.set_double_value, g_node.set_double_value
-    gq, gth, ga, gad = (nodes[p].get_double_value for p in _SIGNALS)
+    gq, gth, ga, gad, gel = (nodes[p].get_double_value for p in _SIGNALS)
     # The trimmed pitch rate over the round Earth, q₀ = −V/R (see trim()): the attitude following the
     # local horizon. The block's rigid pitch is relative to that equilibrium, so it takes q − q₀ (its
     # θ − θ₀ is the derivative's integral then), and the quasi-steady part subtracted from its lift is
     # evaluated on q − q₀ too: JSBSim's own CLq·q₀, CMq·q₀ are part of its trim, both zero at trim.
     q0 = gq()
     if ext is not None:
-        keep = x.native_buffers(model, np.ascontiguousarray(w, float), gdl, inp, out, n)
+        keep = x.native_buffers(model, np.ascontiguousarray(w, float), gdl, inp, out, elev, n)
         state, step = ext.new(*keep[0]), ext.step
         t0 = time.perf_counter()
         for gd in gdl.tolist():
-            lf, mm = step(state, gq() - q0, gth(), ga(), gad())
+            lf, mm = step(state, gq() - q0, gth(), ga(), gad(), gel())
             set_l(lf)
             set_m(mm)
             set_g(gd)
@@ -339,24 +392,25 @@ def _elastic_loop(block: _Block, nodes, run, w, gust_down_fps, n: int, dt_s: flo
         if ext.count(state) != n:
             raise ModelError(f"cosim: the compiled loop took {ext.count(state)} of {n} steps")
         del keep
-        return out, inp, "c-extension"
+        return out, inp, "c-extension", elev
     stepper = block.stepper
     how = "python-ctypes" if isinstance(stepper, CompiledStepper) else "python-numpy"
     wl, gdl_l = np.asarray(w, float).tolist(), gdl.tolist()
     t0 = time.perf_counter()
     for i in range(n):
-        qv, alpha = gq() - q0, ga()
-        v = x.inputs(wl[i], qv, gth(), alpha, stepper.state)
+        qv, alpha, de = gq() - q0, ga(), gel() - x.de0
+        v = x.inputs(wl[i], qv, gth(), alpha, de, stepper.state)
         inp[i] = v
+        elev[i] = de
         y = stepper.step(v)
         out[i] = y
-        lf, mm = x.reactions(y, alpha, gad(), qv, gdl_l[i])
+        lf, mm = x.reactions(y, alpha, gad(), qv, de, gdl_l[i])
         set_l(lf)
         set_m(mm)
         set_g(gdl_l[i])
         run()
     block.wall_s = time.perf_counter() - t0
-    return out, inp, how
+    return out, inp, how, elev
 
 
 class _Exchange:
@@ -370,9 +424,11 @@ class _Exchange:
     put turbulence pivot bending 37 % above the linear model; the implicit one is within 2 %.
     """
 
-    def __init__(self, block: _Block, model, th0: float, a0: float):
+    def __init__(self, block: _Block, model, th0: float, a0: float, de0: float):
         a = block.aero
-        self.th0, self.a0, self.u_inf = th0, a0, block.velocity_mps
+        self.th0, self.a0, self.de0, self.u_inf = th0, a0, de0, block.velocity_mps
+        self.je, self.n_cmd = block.elevator_input, block.n_commands
+        self.cl_de, self.cm_de = (a.cl_de, a.cm_de) if block.elevator is not None else (0.0, 0.0)
         self.qs = block.q_pa * block.area_m2
         self.qsc = block.q_pa * block.area_m2 * block.chord_m
         self.c2u = block.chord_m / (2.0 * block.velocity_mps)
@@ -392,9 +448,10 @@ class _Exchange:
         self.f = (model.zone_delay_samples - dd).tolist()
         self.hist = [0.0] * model.history
 
-    def inputs(self, w: float, qv: float, theta: float, alpha: float, state) -> list:
-        """Return the block inputs [w, Δθ, ḣ, q, ḧ, q̇] from JSBSim's state before its step and the
-        block's state ``state`` (ḧ, q̇ implicit, see the class docstring)."""
+    def inputs(self, w: float, qv: float, theta: float, alpha: float, de: float, state) -> list:
+        """Return the block inputs [w, Δθ, ḣ, q, ḧ, q̇, commands] from JSBSim's state before its step
+        (``de``: its elevator relative to trim, the elevator control's command) and the block's state
+        ``state`` (ḧ, q̇ implicit, see the class docstring)."""
         dth = theta - self.th0
         # The plunge rate relative to the air, from JSBSim's α with the gust at the c.g. taken out
         # (machgust's zones carry the gust): ḣ = U(θ − α). JSBSim's ḣ over the round Earth would
@@ -405,7 +462,10 @@ class _Exchange:
         del h[0]
         h.append(w)
         u = [(1.0 - f) * h[i] + f * h[i - 1] for i, f in zip(self.i0, self.f, strict=True)]
-        u += [dth, hd, qv, 0.0, 0.0]
+        cmd = [0.0] * self.n_cmd
+        if self.je >= 0:
+            cmd[self.je] = de
+        u += [dth, hd, qv, 0.0, 0.0, *cmd]
         r, xs = [], state.tolist()
         for c_row, d_row in self.rows:  # y_k with ḧ = q̇ = 0, summed in the compiled step's order
             acc = 0.0
@@ -417,32 +477,35 @@ class _Exchange:
         k00, k01, k10, k11 = self.kinv
         hdd = k00 * r[0] + k01 * r[1]
         qdot = k10 * r[0] + k11 * r[1]
-        return [w, dth, hd, qv, hdd, qdot]
+        return [w, dth, hd, qv, hdd, qdot, *cmd]
 
-    def reactions(self, y, alpha: float, alphadot: float, qv: float, gust_down_fps: float) -> tuple[float, float]:
+    def reactions(self, y, alpha: float, alphadot: float, qv: float, de: float,
+                  gust_down_fps: float) -> tuple[float, float]:
         """Return the external reactions (lift [lbf], moment [lbf ft]): the block's unsteady lift and
         moment on the rigid modes (y[0], y[1]) minus machgust's quasi-steady rigid part (Mach box; for
-        the generated aircraft that is JSBSim's own)."""
+        the generated aircraft that is JSBSim's own), its elevator term on ``de`` included."""
         cla, clq, clad, cma, cmq, cmad = self.coef
         dal = alpha - self.a0
-        l_qs = self.qs * (cla * dal + (clq * qv + clad * alphadot) * self.c2u)
-        m_qs = self.qsc * (cma * dal + (cmq * qv + cmad * alphadot) * self.c2u)
+        l_qs = self.qs * (cla * dal + (clq * qv + clad * alphadot) * self.c2u + self.cl_de * de)
+        m_qs = self.qsc * (cma * dal + (cmq * qv + cmad * alphadot) * self.c2u + self.cm_de * de)
         self.g_prev = gust_down_fps
         return (float(y[0]) - l_qs) / self.lbf, (float(y[1]) - m_qs) / self.lbf_ft
 
-    def native_buffers(self, model, w, gdown, inp, out, n: int) -> tuple:
+    def native_buffers(self, model, w, gdown, inp, out, elev, n: int) -> tuple:
         """Return ((dims, addresses, constants), *arrays): the arguments of ``_cosim_step.new`` and
         the arrays behind its addresses (keep them alive while the state is in use)."""
         blk = _block_arrays(model)
         hist, xs = np.zeros(model.history), np.zeros(model.n_states)
         y, u, work = np.zeros(model.c.shape[0]), np.zeros(model.b.shape[1]), np.zeros(model.n_states)
-        arrays = (*blk, hist, xs, y, u, work, w, gdown, inp, out)
+        arrays = (*blk, hist, xs, y, u, work, w, gdown, inp, out, elev)
         for arr in arrays:
             assert arr.flags.c_contiguous and arr.dtype.itemsize == 8
-        assert inp.shape == (n, 6) and out.shape == (n, y.size) and w.size >= n and gdown.size >= n
-        dims = (model.n_states, model.n_zones, len(model.input_names) - 1, y.size, model.history, n)
+        n_in = len(model.input_names)
+        assert inp.shape == (n, n_in) and out.shape == (n, y.size) and w.size >= n and gdown.size >= n
+        assert elev.shape == (n,) and n_in == 6 + self.n_cmd
+        dims = (model.n_states, model.n_zones, n_in - 1, y.size, model.history, n, self.je)
         consts = (self.th0, self.a0, self.u_inf, FT, self.qs, self.qsc, self.c2u, *self.coef, self.lbf,
-                  self.lbf_ft, *self.kinv)
+                  self.lbf_ft, *self.kinv, self.de0, self.cl_de, self.cm_de)
         return ((dims, tuple(a.ctypes.data for a in arrays), consts), *arrays)
 
 

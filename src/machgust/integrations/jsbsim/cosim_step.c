@@ -8,12 +8,13 @@
  * the build flags), so the Python loop with the ctypes stepper and this one give the same bits. A
  * METH_FASTCALL call costs ~0.1 µs where a ctypes call of mg_step costs ~1 µs.
  *
- * new(dims, addresses, constants) -> capsule: dims = (nx, nz, no, ny, nh, n); addresses of the
+ * new(dims, addresses, constants) -> capsule: dims = (nx, nz, no, ny, nh, n, je) with no = 5 + the
+ * command inputs and je the elevator command's index among them (-1: none); addresses of the
  * float64/int64 buffers the caller keeps alive (at, bt, ct, dtr: A, B, C, D transposed; their plan
- * idx and val arrays, A B C D order, see `plan`; i0, f, hist, x, y, u, work, w, gdown, uin, yout);
- * constants = (th0, a0, u_inf, ft, qs, qsc, c2u, cl_alpha, cl_q, cl_alphadot, cm_alpha, cm_q,
- * cm_alphadot, lbf, lbf_ft, k00, k01, k10, k11), k = K^-1 of the implicit solve.
- * step(capsule, q, theta, alpha, alphadot) -> (lift_lbf, moment_lbfft).
+ * idx and val arrays, A B C D order, see `plan`; i0, f, hist, x, y, u, work, w, gdown, uin, yout,
+ * elev); constants = (th0, a0, u_inf, ft, qs, qsc, c2u, cl_alpha, cl_q, cl_alphadot, cm_alpha, cm_q,
+ * cm_alphadot, lbf, lbf_ft, k00, k01, k10, k11, de0, cl_de, cm_de), k = K^-1 of the implicit solve.
+ * step(capsule, q, theta, alpha, alphadot, elevator) -> (lift_lbf, moment_lbfft).
  * run(dims, addresses) -> None: the block alone on recorded inputs (replay).
  * count(capsule) -> steps taken. */
 #define PY_SSIZE_T_CLEAN
@@ -31,13 +32,13 @@ typedef struct {
 } plan;
 
 typedef struct {
-    long nx, nz, no, ny, nh, n, i;
+    long nx, nz, no, ny, nh, n, i, je;
     plan pa, pb, pc, pd;
     const double *f, *w, *gdown;
     const long *i0;
-    double *hist, *x, *y, *u, *work, *uin, *yout;
+    double *hist, *x, *y, *u, *work, *uin, *yout, *elev;
     double th0, a0, u_inf, ft, qs, qsc, c2u;
-    double cla, clq, clad, cma, cmq, cmad, lbf, lbf_ft, k00, k01, k10, k11, g_prev;
+    double cla, clq, clad, cma, cmq, cmad, lbf, lbf_ft, k00, k01, k10, k11, g_prev, de0, cl_de, cm_de;
 } state;
 
 /* out[i] += sum_j M[i][j] v[j], j in order (as acc_mv), four dense columns per pass, sparse columns
@@ -147,33 +148,34 @@ static PyObject *new_state(PyObject *self, PyObject *args)
 {
     PyObject *dims, *addr, *consts;
     if (!PyArg_ParseTuple(args, "OOO", &dims, &addr, &consts)) return NULL;
-    double d[6], c[19];
-    void *p[23];
-    if (as_doubles(dims, d, 6, "dims") < 0 || as_doubles(consts, c, 19, "constants") < 0) return NULL;
+    double d[7], c[22];
+    void *p[24];
+    if (as_doubles(dims, d, 7, "dims") < 0 || as_doubles(consts, c, 22, "constants") < 0) return NULL;
     PyObject *fast = PySequence_Fast(addr, "addresses");
     if (!fast) return NULL;
-    if (PySequence_Fast_GET_SIZE(fast) != 23) {
+    if (PySequence_Fast_GET_SIZE(fast) != 24) {
         Py_DECREF(fast);
-        PyErr_SetString(PyExc_ValueError, "addresses: expected 23");
+        PyErr_SetString(PyExc_ValueError, "addresses: expected 24");
         return NULL;
     }
-    for (int k = 0; k < 23; ++k) p[k] = PyLong_AsVoidPtr(PySequence_Fast_GET_ITEM(fast, k));
+    for (int k = 0; k < 24; ++k) p[k] = PyLong_AsVoidPtr(PySequence_Fast_GET_ITEM(fast, k));
     Py_DECREF(fast);
     if (PyErr_Occurred()) return NULL;
     state *s = PyMem_Calloc(1, sizeof(state));
     if (!s) return PyErr_NoMemory();
     s->nx = (long)d[0]; s->nz = (long)d[1]; s->no = (long)d[2]; s->ny = (long)d[3]; s->nh = (long)d[4];
-    s->n = (long)d[5];
+    s->n = (long)d[5]; s->je = (long)d[6];
     set_plans(s, p);
     s->i0 = p[12]; s->f = p[13]; s->hist = p[14]; s->x = p[15]; s->y = p[16]; s->u = p[17]; s->work = p[18];
-    s->w = p[19]; s->gdown = p[20]; s->uin = p[21]; s->yout = p[22];
+    s->w = p[19]; s->gdown = p[20]; s->uin = p[21]; s->yout = p[22]; s->elev = p[23];
     s->th0 = c[0]; s->a0 = c[1]; s->u_inf = c[2]; s->ft = c[3]; s->qs = c[4]; s->qsc = c[5]; s->c2u = c[6];
     s->cla = c[7]; s->clq = c[8]; s->clad = c[9]; s->cma = c[10]; s->cmq = c[11]; s->cmad = c[12];
     s->lbf = c[13]; s->lbf_ft = c[14]; s->k00 = c[15]; s->k01 = c[16]; s->k10 = c[17]; s->k11 = c[18];
+    s->de0 = c[19]; s->cl_de = c[20]; s->cm_de = c[21];
     s->g_prev = 0.0;
-    if (s->no != 5) {
+    if (s->no < 5 || s->je < -1 || s->je >= s->no - 5) {
         PyMem_Free(s);
-        PyErr_SetString(PyExc_ValueError, "the co-simulation block takes 5 inputs besides the gust");
+        PyErr_SetString(PyExc_ValueError, "the co-simulation block takes 5 inputs and its commands besides the gust");
         return NULL;
     }
     PyObject *cap = PyCapsule_New(s, "machgust.cosim_step", destroy);
@@ -183,38 +185,42 @@ static PyObject *new_state(PyObject *self, PyObject *args)
 
 static PyObject *step(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
-    if (nargs != 5) {
-        PyErr_SetString(PyExc_TypeError, "step(state, q, theta, alpha, alphadot)");
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError, "step(state, q, theta, alpha, alphadot, elevator)");
         return NULL;
     }
     state *s = PyCapsule_GetPointer(args[0], "machgust.cosim_step");
     if (!s) return NULL;
-    double v[4];
-    for (int k = 0; k < 4; ++k) v[k] = PyFloat_AsDouble(args[k + 1]);
+    double v[5];
+    for (int k = 0; k < 5; ++k) v[k] = PyFloat_AsDouble(args[k + 1]);
     if (PyErr_Occurred()) return NULL;
     if (s->i >= s->n) {
         PyErr_SetString(PyExc_IndexError, "step: the record is full");
         return NULL;
     }
-    const double qv = v[0], theta = v[1], alpha = v[2], ad = v[3];
-    const long i = s->i, nz = s->nz;
+    const double qv = v[0], theta = v[1], alpha = v[2], ad = v[3], de = v[4] - s->de0;
+    const long i = s->i, nz = s->nz, nc = s->no - 5;
     /* As machgust.cosim._Exchange, operation by operation. */
     const double dth = theta - s->th0;
     const double alpha_rb = (alpha - s->a0) + s->g_prev * s->ft / s->u_inf;
     const double hd = s->u_inf * (dth - alpha_rb);
-    double *in = s->uin + i * 6, *u = s->u;
+    double *in = s->uin + i * (1 + s->no), *u = s->u;
     in[0] = s->w[i];
     zones_in(s, in[0]);
     u[nz] = dth; u[nz + 1] = hd; u[nz + 2] = qv; u[nz + 3] = 0.0; u[nz + 4] = 0.0;
+    for (long j = 0; j < nc; ++j) u[nz + 5 + j] = 0.0;
+    if (s->je >= 0) u[nz + 5 + s->je] = de;
     const double r0 = out_row(s, 0), r1 = out_row(s, 1);  /* lift, moment with ḧ = q̇ = 0 */
     const double hdd = s->k00 * r0 + s->k01 * r1, qdot = s->k10 * r0 + s->k11 * r1;
     u[nz + 3] = hdd; u[nz + 4] = qdot;
     in[1] = dth; in[2] = hd; in[3] = qv; in[4] = hdd; in[5] = qdot;
+    for (long j = 0; j < nc; ++j) in[6 + j] = u[nz + 5 + j];
+    s->elev[i] = de;
     block_step(s);
     memcpy(s->yout + i * s->ny, s->y, (size_t)s->ny * sizeof(double));
     const double dal = alpha - s->a0;
-    const double l_qs = s->qs * (s->cla * dal + (s->clq * qv + s->clad * ad) * s->c2u);
-    const double m_qs = s->qsc * (s->cma * dal + (s->cmq * qv + s->cmad * ad) * s->c2u);
+    const double l_qs = s->qs * (s->cla * dal + (s->clq * qv + s->clad * ad) * s->c2u + s->cl_de * de);
+    const double m_qs = s->qsc * (s->cma * dal + (s->cmq * qv + s->cmad * ad) * s->c2u + s->cm_de * de);
     s->g_prev = s->gdown[i];
     s->i = i + 1;
     return Py_BuildValue("(dd)", (s->y[0] - l_qs) / s->lbf, (s->y[1] - m_qs) / s->lbf_ft);
@@ -269,7 +275,7 @@ static PyObject *run_block(PyObject *self, PyObject *args)
 static PyMethodDef methods[] = {
     {"run", run_block, METH_VARARGS, "run(dims, addresses): the block alone on recorded inputs"},
     {"new", new_state, METH_VARARGS, "new(dims, addresses, constants) -> state"},
-    {"step", (PyCFunction)(void (*)(void))step, METH_FASTCALL, "step(state, q, θ, α, ḣ, q̇, α̇) -> (lift, moment)"},
+    {"step", (PyCFunction)(void (*)(void))step, METH_FASTCALL, "step(state, q, θ, α, α̇, δe) -> (lift, moment)"},
     {"count", count, METH_O, "count(state) -> steps taken"},
     {NULL, NULL, 0, NULL},
 };

@@ -171,7 +171,9 @@ class LinearFDM:
         self.x = np.zeros(5)
         self.u_prev = np.zeros(3)
         self.inputs = [_Node() for _ in INPUTS]
-        self.out = {p: _Node() for p in ("velocities/q-rad_sec", "attitude/theta-rad", *_OUTPUT_PROPS)}
+        # The elevator stays at trim (the linearised airplane has no elevator input): the block reads 0.
+        self.out = {p: _Node() for p in ("velocities/q-rad_sec", "attitude/theta-rad", "fcs/elevator-pos-rad",
+                                         *_OUTPUT_PROPS)}
         self.nodes = dict(zip(_INPUT_PROPS, self.inputs, strict=True)) | self.out
         self._publish(np.zeros(5), np.zeros(3))
         self.out["aero/alphadot-rad_sec"].value = float(lin.y0[1])
@@ -236,7 +238,7 @@ def linear_reference(scenario, aircraft: str = "Concorde", duration_s: float = 6
         block = _increment_block(scenario, dt_s)
         w = gust_record(scenario, n, dt_s, seed, discrete_gust_h_ft)
         fdm = LinearFDM(lin, dt_s)
-        y, u, how = _elastic_loop(block, fdm.nodes, fdm.run, w, cg_gust_down_fps(w, x_cg, fl.velocity_mps, dt_s),
+        y, u, how, _ = _elastic_loop(block, fdm.nodes, fdm.run, w, cg_gust_down_fps(w, x_cg, fl.velocity_mps, dt_s),
                                   n, dt_s, exchange)
     model = block.stepper.model
     alpha0 = math.degrees(lin.y0[0])

@@ -5,13 +5,16 @@ A cosim log is an ordinary machgust run log (:mod:`machgust.records.runlog`, kin
 - model: the co-simulation block's :class:`~machgust.discrete.DiscreteModel` (elastic runs), whose
   inputs are the gust at x = 0 and the JSBSim rigid-body signals the loop fed it each step
   (``w_gust_mps``, ``theta_rad``, ``hdot_mps``, ``q_radps``, ``hddot_mps2``, ``qdot_radps2``; see
-  :data:`machgust.timedomain.statespace.COSIM_INPUTS`) — all logged, every sample, float64 — and whose outputs
+  :data:`machgust.timedomain.statespace.COSIM_INPUTS`; then the control commands ``delta_<name>_cmd_rad``
+  of a scenario with ``[[controls]]``, JSBSim's elevator on the ``elevator`` control's) — all logged,
+  every sample, float64 — and whose outputs
   (the block's loads and accelerations) are logged as they were computed in the loop. The block starts
   from rest (x0 = 0, empty delay line), one segment.
   A ``--rigid`` run has no block: its "model" is a zero-state placeholder with the single input
   ``w_gust_mps`` and the single output ``cg_accel_g`` (JSBSim's ΔNz), so the log has the same layout.
 - extra metadata ``cosim``: what re-runs it (aircraft, duration_s, dt_s, seed, discrete_gust_h_ft,
-  elastic, gust), the result's trim and drift, the loop body (``exchange``: ``c-extension``,
+  elastic, gust, the controller file's object of a ``--controller`` run, the pilot's elevator command
+  per step of a ``--pilot-csv`` run), the result's trim and drift, the loop body (``exchange``: ``c-extension``,
   ``python-ctypes`` or ``python-numpy``), wall time, and the JSBSim version.
 
 Replay (:func:`replay_cosim`) does two checks and reports both:
@@ -60,8 +63,10 @@ def jsbsim_version() -> str:
 
 
 def write_cosim_log(path, scenario, r, *, seed: int, discrete_gust_h_ft: float | None, duration_s: float,
-                    gust: bool = True) -> Path:
-    """Write the run log of the co-simulation result ``r`` (:class:`machgust.integrations.jsbsim.cosim.CosimResult`)."""
+                    gust: bool = True, controller=None, elevator_cmd_norm: np.ndarray | None = None) -> Path:
+    """Write the run log of the co-simulation result ``r`` (:class:`machgust.integrations.jsbsim.cosim.CosimResult`);
+    ``controller`` (its file's JSON object) and the pilot's ``elevator_cmd_norm`` per step are kept in
+    the metadata, so that the replay rebuilds and re-runs the same loop."""
     from machgust.records.runlog import LOG_JSON_EVERY, write_run_log
     from machgust.timedomain.timeseries import Record
 
@@ -73,7 +78,9 @@ def write_cosim_log(path, scenario, r, *, seed: int, discrete_gust_h_ft: float |
                     "exchange": r.exchange, "steps": r.steps, "wall_s": r.wall_s,
                     "trim": {"alpha_deg": r.alpha_deg, "throttle": r.throttle, "elevator_deg": r.elevator_deg},
                     "drift": {"altitude_ft": r.drift_altitude_ft, "mach": r.drift_mach},
-                    "jsbsim_version": jsbsim_version()}}
+                    "jsbsim_version": jsbsim_version(),
+                    "controller": None if controller is None else controller.to_json(),
+                    "elevator_cmd_norm": None if elevator_cmd_norm is None else [float(v) for v in elevator_cmd_norm]}}
     return write_run_log(path, scenario_text=scenario.text, scenario_name=scenario.name, seed=seed, dt_s=r.dt_s,
                          model=model, record=Record(r.t, r.w_mps, r.y), inputs=inputs, kind=KIND,
                          extra_metadata=extra, scenario_source=scenario.source, json_every=LOG_JSON_EVERY)
@@ -102,6 +109,7 @@ def replay_cosim(path, *, rerun: bool = True) -> dict[str, Any]:
     ({"identical", "max_abs_error", "first_difference", "problem"} or None when not run) and
     ``jsbsim_version_logged``/``jsbsim_version_here``.
     """
+    from machgust.gla.controller import parse_controller
     from machgust.integrations.jsbsim.cosim import _increment_block, cosim, replay_block
     from machgust.records.runlog import read_run_log
     from machgust.scenario.loader import parse_scenario
@@ -125,8 +133,10 @@ def replay_cosim(path, *, rerun: bool = True) -> dict[str, Any]:
     try:
         sc = parse_scenario(md["scenario_text"], name=md["scenario_name"],
                             source=md.get("scenario_source") or f"{path}:scenario_text")
+        ctl = None if opts.get("controller") is None else parse_controller(opts["controller"], f"{path}: controller")
+        pilot = None if opts.get("elevator_cmd_norm") is None else np.array(opts["elevator_cmd_norm"], float)
         with single_blas_thread():  # as cosim() builds it: OpenBLAS's threading changes the bits
-            model = (_increment_block(sc, lg.dt_s).stepper.model if opts["elastic"]
+            model = (_increment_block(sc, lg.dt_s, ctl).stepper.model if opts["elastic"]
                      else rigid_placeholder_model(lg.dt_s))
     except MachgustError as exc:
         result["problem"] = f"model no longer builds from the logged scenario: {exc}"
@@ -155,7 +165,8 @@ def replay_cosim(path, *, rerun: bool = True) -> dict[str, Any]:
         try:
             r = cosim(sc, opts["aircraft"], opts["duration_s"], opts["dt_s"], opts["seed"],
                       opts["discrete_gust_h_ft"], elastic=opts["elastic"], gust=opts["gust"],
-                      exchange="auto" if opts["exchange"] == "c-extension" else "python")
+                      exchange="auto" if opts["exchange"] == "c-extension" else "python", controller=ctl,
+                      elevator_cmd_norm=pilot)
             u = r.u if r.u is not None else r.w_mps[:, None]  # rigid runs feed the block nothing
             if r.exchange != opts["exchange"]:
                 problems.append(f"the re-run's loop body is {r.exchange}, the log's {opts['exchange']}")
