@@ -161,11 +161,14 @@ def test_a_1200_s_closed_loop_record_agrees_with_the_closed_loop_psd(sst, law):
     # record rms inside their 95 % intervals, every output inside the family's joint 95 % interval
     # (Bonferroni, z for 0.05/n each). The continuous closed loop (continuous law, exact spectrum) is within
     # 2 % of the sampled one: the step's own 1 % (DT_RMS_TOLERANCE) and the law's sample-and-hold (about
-    # 1.5 steps of delay). The GAF plant's closed loop stops at the table, above which the record keeps
-    # what the fitted model extrapolates (`beyond_gaf_fraction`), so it is reported, not asserted.
+    # 1.5 steps of delay). Against the closed loop of the frequency-domain method from the GAF table (no
+    # fitted model), every output inside the same family interval widened by the fit's rms tolerance
+    # (measured: record / GAF closed loop 0.995 .. 1.023; the tail-root loads, off open loop by what the fit
+    # adds beyond the table, are within 2 % with the law, whose elevator dominates them).
     from scipy.stats import norm
 
     from machgust.pipeline.gla import simulate_controller
+    from machgust.timedomain.model import FIT_RMS_TOLERANCE
 
     sc, tm = sst
     run = simulate_controller(sc, law.path, duration_s=1200.0, seed=5, model=tm)
@@ -177,6 +180,10 @@ def test_a_1200_s_closed_loop_record_agrees_with_the_closed_loop_psd(sst, law):
         lo, hi = o["rms_psd"] * (1 - z_family * eps), o["rms_psd"] * (1 + z_family * eps)
         assert lo <= o["rms_time"] <= hi, (n, o)
         assert abs(o["rms_psd"] / o["rms_psd_exact"] - 1.0) < 0.02, (n, o)
+        fd = o["rms_frequency_domain"]
+        lo = fd * (1 - z_family * eps) * (1 - FIT_RMS_TOLERANCE)
+        hi = fd * (1 + z_family * eps) * (1 + FIT_RMS_TOLERANCE)
+        assert lo <= o["rms_time"] <= hi, (n, o)
     for n in ("pivot_bending_Nm", "delta_elevator_cmd_rad", "delta_aileron_cmd_rad"):
         assert outs[n]["within"], (n, outs[n])
     assert run.summary["controller"]["plant_matches"]
@@ -345,3 +352,19 @@ def test_fmu_with_the_law_inside_equals_the_closed_loop_stepper(sst, law, tmp_pa
     assert np.all(np.abs(got - want).max(axis=0) <= 1e-9 * np.where(peak > 0, peak, 1.0))
     if _native.backend() == "c":
         assert np.array_equal(got, want)
+
+
+def test_bench_times_the_design_and_the_closed_loop_against_forced_response(sst, law):
+    # `machgust bench`'s gla section runs on the sampled closed loop (every input fed) and reports
+    # positive times, printed on one line of the human output.
+    from machgust.bench.core import bench_gla
+    from machgust.cli.commands import human_bench
+
+    r = bench_gla(sst[0], hours=0.002, repeats=1, report=law)
+    assert r["states"] == law.model.discrete.n_states + law.controller.order and r["dt_s"] == law.controller.dt_s
+    for key in ("design_s", "batch_s", "forced_response_s", "speedup_vs_forced_response"):
+        assert r[key] > 0 and math.isfinite(r[key]), (key, r[key])
+    minimal = {"machbox": {"scenario": "x", "mach": 2.0, "densities": [], "cost_exponent": 0.5,
+                           "goal_run": {"boxes": 1, "n_k": 1, "seconds": 1.0}},
+               "gaf": {"modes": 1, "n_k": 1, "boxes": 1, "gaf_s": 1.0, "machbox_s": 1.0, "overhead": 0.0}, "gla": r}
+    assert "gust-load alleviation: design" in human_bench(minimal)

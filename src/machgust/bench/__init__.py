@@ -34,6 +34,10 @@ def bench_all(scenario: Scenario, *, repeats: int = 3, quick: bool = False) -> d
     result["psd"] = bench_psd(scenario, repeats=1 if quick else repeats)
     result["rfa"] = bench_rfa(scenario, repeats=1 if quick else 3)
     result["timedomain"] = bench_timedomain(scenario, hours=0.1 if quick else 1.0)
+    if scenario.controls:
+        from machgust.bench.core import bench_gla
+
+        result["gla"] = bench_gla(scenario, hours=0.1 if quick else 1.0, repeats=1 if quick else repeats)
     try:
         result["cosim"] = bench_cosim(scenario, duration_s=5.0 if quick else 20.0)
     except ModelError as exc:  # e.g. JSBSim cannot trim the generated aircraft there: say so, go on

@@ -126,15 +126,50 @@ def bench_gaf(scenario, model, n_k: int = 40, repeats: int = 1) -> dict[str, Any
             "gaf_s": t_full, "machbox_s": t_mb, "overhead": t_full / t_mb - 1.0, "goal_overhead": 0.2}
 
 
+def batch_and_peer_seconds(dm, u: np.ndarray, repeats: int, n_peer: int = 100_000) -> tuple[float, float]:
+    """Return (seconds of the batch simulation of ``dm`` on the inputs ``u`` (n, n_u) from rest, median of
+    ``repeats``; ``control.forced_response`` on the same discrete system, timed on ``n_peer`` steps and
+    scaled to n): the time-domain runs' path against the peer."""
+    import control
+
+    from machgust.timedomain.discrete import modal_form, simulate_modal
+
+    n = u.shape[0]
+    modal_form(dm)  # once per model, as in a run (an eigendecomposition, ~10 ms)
+    t_batch = median_seconds(lambda: simulate_modal(dm, u, np.zeros(dm.n_states)), repeats)
+    sys = control.ss(dm.a, dm.b, dm.c, dm.d, dm.dt_s)
+    m = min(n_peer, n)
+    t_peer = median_seconds(lambda: control.forced_response(sys, U=u[:m].T), 1) * n / m
+    return t_batch, t_peer
+
+
+def bench_gla(scenario, hours: float = 1.0, repeats: int = 3, report=None) -> dict[str, Any]:
+    """Return the gust-load-alleviation timings on a scenario with ``[[controls]]``: the design of
+    ``machgust gla`` (its own ``design_s``, goal 5 s) and the closed loop's batch simulation of ``hours``
+    of turbulence at the law's step against ``control.forced_response`` on the same sampled loop (goal ≥ 20×).
+    ``report``: the scenario's :class:`~machgust.pipeline.gla.GlaReport` if already designed."""
+    from machgust.gla.loop import closed_loop_discrete
+    from machgust.pipeline.gla import gla
+
+    report = report or gla(scenario)
+    ctl = report.controller
+    dm = closed_loop_discrete(report.model.discrete, ctl)
+    n = int(hours * 3600 / ctl.dt_s)
+    zones = dm.zone_inputs(np.random.default_rng(0).standard_normal(n))
+    t_batch, t_peer = batch_and_peer_seconds(dm, zones, repeats)
+    return {"design_s": report.design.design_s, "goal_design_s": 5.0, "controller_order": ctl.order,
+            "states": dm.n_states, "dt_s": ctl.dt_s, "steps": n, "batch_s": t_batch, "forced_response_s": t_peer,
+            "speedup_vs_forced_response": t_peer / t_batch, "goal_speedup": 20.0}
+
+
 def bench_timedomain(scenario, dt_s: float = 0.005, hours: float = 1.0, repeats: int = 3) -> dict[str, Any]:
     """Return time-domain speeds: batch simulation of ``hours`` at 1/dt (the SST model; the modal path
     of turbulence runs, :func:`~machgust.discrete.simulate_modal`, and the dense recursion), the same
     discrete model through ``control.forced_response`` (the peer, on 100,000 steps, scaled), the
     turbulence generation for the same record, and the cost of one ``Stepper.step``."""
-    import control
 
     from machgust.gust.turbulence import generate_turbulence, turbulence_filter
-    from machgust.timedomain.discrete import Stepper, modal_form, simulate_lti, simulate_modal
+    from machgust.timedomain.discrete import Stepper, modal_form, simulate_lti
     from machgust.timedomain.model import build_time_model
 
     tm = build_time_model(scenario, dt_s=dt_s)
@@ -143,12 +178,8 @@ def bench_timedomain(scenario, dt_s: float = 0.005, hours: float = 1.0, repeats:
     rng = np.random.default_rng(0)
     w = rng.standard_normal(n)
     zones = dm.with_other(dm.zone_inputs(w))  # every input: the zone taps, then any commands held at 0
-    modal_form(dm)  # once per model, as in a run (an eigendecomposition, ~10 ms)
-    t_batch = median_seconds(lambda: simulate_modal(dm, zones, np.zeros(dm.n_states)), repeats)
+    t_batch, t_peer = batch_and_peer_seconds(dm, zones, repeats)
     t_dense = median_seconds(lambda: simulate_lti(dm.a, dm.b, dm.c, dm.d, zones, np.zeros(dm.n_states)), repeats)
-    n_peer = 100_000
-    sys = control.ss(dm.a, dm.b, dm.c, dm.d, dt_s)
-    t_peer = median_seconds(lambda: control.forced_response(sys, U=zones[:n_peer].T), 1) * n / n_peer
     filt = turbulence_filter("von_karman", 1.0, 762.0, scenario.flight.velocity_mps)
     t_turb = median_seconds(lambda: generate_turbulence(filt, dt_s, n, np.random.default_rng(1)), repeats)
     stepper = Stepper(dm)
