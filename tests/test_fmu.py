@@ -510,6 +510,19 @@ def test_bench_fmu_c_host_and_fmpy(fmus, tmp_path):
     assert f["simulate_fmu_steps_per_s"] > 0 and f["slave_loop_steps_per_s"] > 0
 
 
+def test_bench_fmpy_feeds_every_input_and_keeps_stdout_clean(tmp_path, capfd):
+    # An FMU with a command input: fmpy's simulate_fmu is given every input (else it prints a warning per
+    # missing one on stdout, where `bench --json` writes its one JSON object).
+    from machgust.bench.fmu import run_fmpy
+
+    model = synthetic_model(other=("delta_flap_cmd_rad",))
+    r = export_fmu(model, TurbulenceBake(unit_filter(), SIGMA, 300.0, "dryden"), tmp_path / "cmd.fmu")
+    capfd.readouterr()
+    f = run_fmpy(r.path, n_steps=100, repeats=1)
+    assert f["simulate_fmu_steps_per_s"] > 0
+    assert capfd.readouterr().out == ""
+
+
 def _build_wheel(src: Path, out: Path) -> subprocess.CompletedProcess:
     """Build the wheel of the checkout copy ``src`` into ``out``: without build isolation when this
     environment has the build requirements, else with pip's isolated build environment."""

@@ -9,9 +9,11 @@ Measured numbers only: medians of repeats, never a pass/fail gate.
 
 from __future__ import annotations
 
+import contextlib
 import shutil
 import statistics
 import subprocess
+import sys
 import tempfile
 import time
 import zipfile
@@ -100,13 +102,18 @@ def run_fmpy(fmu_path: Path, n_steps: int, repeats: int) -> dict[str, Any]:
     md = read_model_description(str(fmu_path))
     dt = float(md.defaultExperiment.stepSize)
     w = _gust(n_steps + 1)
-    signals = np.array(list(zip(np.arange(n_steps + 1) * dt, w, strict=True)),
-                       dtype=[("time", float), ("w_gust_mps", float)])
+    # Every real input gets a signal (the gust, any command inputs held at 0): fmpy prints a warning on
+    # stdout for each missing one, where `bench --json` puts its one JSON object.
+    inputs = [v.name for v in md.modelVariables if v.causality == "input" and v.type in ("Real", "Float64")]
+    signals = np.zeros(n_steps + 1, dtype=[("time", float), *((n, float) for n in inputs)])
+    signals["time"] = np.arange(n_steps + 1) * dt
+    signals["w_gust_mps"] = w
     unzip = extract(str(fmu_path))
     try:
         def simulate() -> None:
-            fmpy.simulate_fmu(unzip, model_description=md, stop_time=n_steps * dt, output_interval=dt,
-                              input=signals, validate=False)
+            with contextlib.redirect_stdout(sys.stderr):  # fmpy's own messages are not the command's output
+                fmpy.simulate_fmu(unzip, model_description=md, stop_time=n_steps * dt, output_interval=dt,
+                                  input=signals, validate=False)
 
         v3 = md.fmiVersion.startswith("3")
         vr = {v.name: v.valueReference for v in md.modelVariables}
