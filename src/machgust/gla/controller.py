@@ -82,6 +82,11 @@ class Controller:
     def order(self) -> int:
         return int(self.a.shape[0])
 
+    def summary(self, file: str | None) -> dict[str, Any]:
+        """Return the law's entry of a run's JSON object: ``file`` (its path, or None), ``order``,
+        ``sensors``, ``commands``."""
+        return {"file": file, "order": self.order, "sensors": list(self.sensors), "commands": list(self.commands)}
+
     def frequency_response(self, omega) -> np.ndarray:
         """Return K(iω) = C (iωI − A)⁻¹ B of the continuous law, complex (n_ω, n_c, n_s)."""
         omega = np.asarray(omega, float)
@@ -102,6 +107,14 @@ class Controller:
         from machgust.records.files import atomic_write_text
 
         return atomic_write_text(Path(path), json.dumps(self.to_json(), indent=1) + "\n")
+
+
+def as_controller(controller: str | PathLike[str] | Controller) -> tuple[Controller, str | None]:
+    """Return (the law, its file's path or None): ``controller`` itself, or read from its file
+    (:func:`read_controller`)."""
+    if isinstance(controller, Controller):
+        return controller, None
+    return read_controller(controller), str(controller)
 
 
 def read_controller(path: str | PathLike[str]) -> Controller:

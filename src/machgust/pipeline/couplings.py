@@ -80,12 +80,12 @@ def export_fmu(scenario: Scenario, path: str | PathLike[str], *, fmi_version: in
     >>> fmu.fmi_version, fmu.path.suffix
     (3, '.fmu')
     """
-    from machgust.gla.controller import read_controller
+    from machgust.gla.controller import as_controller
     from machgust.integrations.fmu.export import scenario_fmu
 
     if not str(path).endswith(".fmu"):
         raise InputError(f"-o: {path} must end in .fmu")
-    ctl = controller if isinstance(controller, Controller) or controller is None else read_controller(controller)
+    ctl = None if controller is None else as_controller(controller)[0]
     if ctl is not None and dt_s is not None and abs(dt_s - ctl.dt_s) > 1e-12 * ctl.dt_s:
         raise InputError(f"--dt-s: {dt_s:g} s; an FMU with --controller steps at the controller's {ctl.dt_s:g} s")
     step = dt_s if dt_s is not None else (ctl.dt_s if ctl is not None else 0.005)
@@ -165,13 +165,12 @@ def cosim(scenario: Scenario, *, aircraft: str = "generated", duration_s: float 
     >>> run.summary["steps"]
     240
     """
-    from machgust.gla.controller import read_controller
+    from machgust.gla.controller import as_controller
     from machgust.integrations.jsbsim.cosim import cosim as run_cosim
 
     if log_path is not None and Path(log_path).exists():  # before the run, not after it
         raise InputError(f"--log: {log_path} already exists; not overwriting it")
-    ctl = (controller if isinstance(controller, Controller) or controller is None
-           else read_controller(controller))
+    ctl, ctl_file = (None, None) if controller is None else as_controller(controller)
     if dt_s is None:
         dt_s = ctl.dt_s if ctl is not None else 1.0 / 120.0
     pilot = None
@@ -200,9 +199,7 @@ def cosim(scenario: Scenario, *, aircraft: str = "generated", duration_s: float 
         "log": log,
         "elevator_control": r.elevator_control,
         "elevator_peak_deg": None if r.elevator_rad is None else math.degrees(float(np.abs(r.elevator_rad).max())),
-        "controller": None if ctl is None else {
-            "file": None if isinstance(controller, Controller) else str(controller), "order": ctl.order,
-            "sensors": list(ctl.sensors), "commands": list(ctl.commands)},
+        "controller": None if ctl is None else ctl.summary(ctl_file),
     }
     return Cosimulation(r, summary)
 

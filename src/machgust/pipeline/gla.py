@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from machgust.errors import InputError
-from machgust.gla.controller import Controller, read_controller
+from machgust.gla.controller import Controller, as_controller
 from machgust.gla.design import GlaDesign, GlaOptions, Plants
 from machgust.scenario.loader import Scenario
 from machgust.timedomain.model import TimeModel
@@ -223,7 +223,7 @@ def simulate_controller(scenario: Scenario, controller: str | PathLike[str] | Co
     from machgust.timedomain.simulation import simulate_turbulence_record
 
     t0 = time.perf_counter()
-    ctl = controller if isinstance(controller, Controller) else read_controller(controller)
+    ctl, file = as_controller(controller)
     tm = _at_step(model, ctl.dt_s, "the controller's step") if model is not None else time_model(scenario,
                                                                                                    dt_s=ctl.dt_s)
     ss_cl = closed_loop_state_space(tm.continuous, ctl)
@@ -239,9 +239,7 @@ def simulate_controller(scenario: Scenario, controller: str | PathLike[str] | Co
     run = simulate_turbulence_record(closed, scenario, duration_s=duration_s, seed=seed,
                                      turbulence_model=turbulence_model, frequency_domain=_Stats(stats))
     summary = {**run.summary, "dt_reason": "the controller's step", "controller": {
-        "file": None if isinstance(controller, Controller) else str(controller), "order": ctl.order,
-        "sensors": list(ctl.sensors), "commands": list(ctl.commands),
-        "plant_matches": ctl.meta.get("plant_sha256") == tm.discrete.digest()},
+        **ctl.summary(file), "plant_matches": ctl.meta.get("plant_sha256") == tm.discrete.digest()},
         "seed": seed, "log": None}
     if csv_path is not None:
         from machgust.records.files import write_timeseries_csv

@@ -197,16 +197,12 @@ def _cosim(scenario, aircraft: str, duration_s: float, dt_s: float, seed: int, d
         names: tuple[str, ...]
         units: tuple[str, ...]
         if elevator_cmd_norm is not None:  # the pilot's input on top of the trim's command
-            cmd0 = nodes["fcs/elevator-cmd-norm"].get_double_value()
-            pilot = [float(v) for v in cmd0 + elevator_cmd_norm]
+            pilot = iter((nodes["fcs/elevator-cmd-norm"].get_double_value() + elevator_cmd_norm).tolist())
             set_cmd = nodes["fcs/elevator-cmd-norm"].set_double_value
 
             def run() -> None:  # type: ignore[misc]  # JSBSim's step with this step's pilot command
-                set_cmd(pilot[steps[0]])
-                steps[0] += 1
+                set_cmd(next(pilot))
                 fdm.run()
-
-            steps = [0]
         if block is None:
             y = np.empty((n, 1))
             t0 = time.perf_counter()
