@@ -20,7 +20,6 @@ from machgust.errors import InputError
 from machgust.response.plant import Actuators, plant_from_gafs, plant_from_table
 from machgust.scenario.loader import parse_scenario
 from machgust.structure.modes import scenario_modal_model
-from machgust.timedomain import rfa_statespace as rfa_time
 from machgust.timedomain.discrete import Stepper
 from machgust.timedomain.model import FIT_RMS_TOLERANCE, build_time_model, control_fit_errors
 from machgust.timedomain.statespace import assemble_free
@@ -74,10 +73,8 @@ def _fitted_plant(tm, model, actuators):
     modal equations the state-space model must realise exactly."""
     c = tm.continuous
     fa, tab = c.aero, c.table
-    tau = tm.b_ref_m / c.velocity_mps
-    ss = rfa_time.AeroStateSpace(fa.a_lag, fa.b_lag, fa.c_lag, fa.d0, fa.d1, fa.d2)
     return plant_from_table(model, tab, actuators, b_ref_m=tm.b_ref_m, velocity_mps=c.velocity_mps,
-                            q_at=lambda k: rfa_time.aero_transfer(ss, 1j * k / tau))
+                            q_at=lambda k: fa.table_transfer(tab, k, tm.b_ref_m, c.velocity_mps))
 
 
 def _response(ss, plant, omega):

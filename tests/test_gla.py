@@ -259,9 +259,9 @@ def test_the_reduced_order_stops_at_a_gap_in_the_hankel_singular_values():
 
 def test_the_gla_figures_carry_the_reported_rms_and_margins(law, tmp_path):
     # gla_psd.csv: each curve integrated over frequency gives the open- and closed-loop rms the design reports
-    # (the same GAF-plant data; 10-digit CSV). gla_loops.csv: at the reported phase-margin frequency the gain
-    # is 0 dB and the phase 180° − PM away from −180°, to the grid's resolution (2000 points over 4 decades:
-    # 0.2 % in frequency, a fraction of a dB and of a degree on these loops).
+    # (the same GAF-plant data; 10-digit CSV). gla_loops.csv: the grid interval (2000 points over 4 decades,
+    # 0.2 % in frequency) holding the reported phase-margin frequency brackets 0 dB, and the phase there is
+    # 180° − PM away from −180° to within the interval's own change (a loop can be steep at crossover).
     from machgust.plots.gla import write_gla_figures
 
     files = write_gla_figures(law, tmp_path)
@@ -278,10 +278,12 @@ def test_the_gla_figures_carry_the_reported_rms_and_margins(law, tmp_path):
         if g["phase_hz"] is None:
             continue
         name = m["control"]
-        gain = np.interp(g["phase_hz"], loops["f_hz"], loops[f"{name}_gain_db"])
-        phase = np.interp(g["phase_hz"], loops["f_hz"], np.unwrap(loops[f"{name}_phase_deg"], period=360.0))
-        assert abs(gain) < 0.5, (name, gain)
-        assert abs(abs((phase + 180.0) % 360.0 - 180.0) - (180.0 - g["phase_deg"])) < 2.0, (name, phase, g)
+        i = int(np.searchsorted(loops["f_hz"], g["phase_hz"])) - 1
+        gains = loops[f"{name}_gain_db"][i : i + 2]
+        assert gains.min() - 0.05 <= 0.0 <= gains.max() + 0.05, (name, gains)
+        phases = np.unwrap(loops[f"{name}_phase_deg"], period=360.0)[i : i + 2]
+        wrapped = np.abs((phases + 180.0) % 360.0 - 180.0)  # |phase| in [0°, 180°] at each end
+        assert wrapped.min() - 0.5 <= 180.0 - g["phase_deg"] <= wrapped.max() + 0.5, (name, phases, g)
 
 
 def test_cosim_with_the_law_in_the_loop_is_the_linear_closed_loop(sst, law, tmp_path):

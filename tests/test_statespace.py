@@ -309,9 +309,6 @@ def test_compiled_and_numpy_recursions_agree(monkeypatch):
     assert_allclose(x_fast, x_np, rtol=1e-12, atol=1e-14)
 
 
-@pytest.mark.xfail(strict=True, reason="the block holds its rigid inputs over a step, and the time model's "
-                   "fastest lags (now up to 5.7 U/b, 2100 1/s on the seed scenario) answer within it; measured at "
-                   "1 ms: c.g. 1.7 %, lift 1.8 %, tail-root bending 13 %; at 0.25 ms 0.27 %, 0.28 %, 2.3 %")
 def test_cosim_block_reproduces_the_free_model_given_its_rigid_motion(seed_scenario):
     # The co-simulation block (rigid plunge and pitch as inputs) fed the free model's own rigid motion
     # must give the free model's flexible response and loads, and its lift must equal m·ḧ.
@@ -426,20 +423,14 @@ def test_fit_command_json_contract(capsys):
             assert el["max_rel_error"] == pytest.approx(zone[(el["i"], el["j"])], rel=1e-9, abs=1e-15)
 
 
-# Not strict: measured at the edge of the bound (a machine's rounding decides which side), so a strict
-# mark would make the suite depend on the machine.
-_SST_BAND_REALISATION = pytest.mark.xfail(strict=False, reason=(
-    "the SST's realisation on the band's table (4x the highest mode, 17 gust zones) is worse conditioned: "
-    "measured 1.03e-8 of peak at 2 BLAS threads, under 1e-8 at 1"))
-
-
-@pytest.mark.parametrize("which", [pytest.param("sst", marks=_SST_BAND_REALISATION), "seed"])
+@pytest.mark.parametrize("which", ["sst", "seed"])
 @pytest.mark.parametrize("threads", [1, 2])
 def test_modal_batch_path_matches_extended_precision(which, threads, request):
     # The turbulence batch path runs in eigenvector coordinates of the balanced A; its rounding,
     # ~cond(V)·ε times the outputs' cancellation, is checked against an 80-bit run of the dense
     # recursion, 20k steps from a gust's state, with the eigen-decomposition computed under 1 and 2
-    # BLAS threads. Measured: SST 3.8e-9 / 6.2e-9, seed 2.3e-10 / 2.0e-10 of each output's peak.
+    # BLAS threads. Measured with the gust tap line: SST 1.0e-11 (cond 6e3), seed 6.5e-12 (cond 370)
+    # of each output's peak, under 1 and 2 threads alike.
     from threadpoolctl import threadpool_limits
 
     from machgust.timedomain.discrete import modal_form, simulate_modal

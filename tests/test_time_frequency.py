@@ -48,10 +48,6 @@ def test_discrete_stationary_rms_within_1pct_of_the_continuous_model_at_the_defa
     # Exact discrete stationary rms (filter + delay line + model, discrete Lyapunov) against the
     # continuous model driven by the continuous filter, on every load and acceleration.
     sc, tm, filt = case
-    if sc.name.startswith("seed"):
-        request.applymarker(pytest.mark.xfail(strict=True, reason=(
-            "seed at 60 boxes: the step choice (eigen-decomposition) keeps 5 ms, but this independent "
-            "solve puts the tail-root torque's discrete rms at 55.5 against 58.3 (−4.7 %)")))
     ss, dm = tm.continuous, tm.discrete
     cont = _continuous_rms_by_solve(ss, filt)
     disc = stationary_rms(joint_system(dm, discretize_filter(filt, dm.dt_s)))
@@ -95,9 +91,6 @@ def test_fit_error_message_never_suggests_the_method_used(monkeypatch, seed_scen
     assert "--method minimum-state" not in msg and "--method roger" in msg, msg
 
 
-@pytest.mark.xfail(strict=True, reason="the tail-root loads, whose fit grows beyond the band's table (4x the "
-                   "highest mode): SST tail-root torque +33 %, shear +3.3 %, bending +4.0 %; seed tail-root torque "
-                   "+4.7 % (every other output within 1 %)")
 def test_continuous_and_discrete_rms_within_2pct_of_psd(which, case, request):
     # Every acceleration and load: the time model, continuous and discrete at its own step, against the
     # frequency-domain rms from the GAFs (no rational fit), both on the table of the scenario's band.

@@ -217,7 +217,7 @@ def run_figures(args: argparse.Namespace) -> dict[str, Any]:
         from machgust.plots.rfa import write_fit_figures
 
         tm = pipeline.time_model(args.scenario, dt_s=0.005)
-        files += write_fit_figures(tm.continuous.table, tm.continuous.fit, out)
+        files += write_fit_figures(tm.continuous, tm.b_ref_m, out)
     return {"out": str(out), "files": [str(f) for f in files], "surface": fig.surface,
             "force_at_zero_frequency_N": complex_pair(fig.force_vs_omega[0])}
 

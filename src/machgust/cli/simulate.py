@@ -12,7 +12,7 @@ from machgust.errors import InputError
 from machgust.scenario.schema import FT
 from machgust.timedomain.model import FIT_METHODS, FIT_RMS_TOLERANCE
 from machgust.timedomain.simulation import TURBULENCE_MODELS
-from machgust.timedomain.statespace import DEFAULT_LAGS
+from machgust.timedomain.statespace import DEFAULT_LAGS, GUST_FITS
 
 # --------------------------------------------------------------------------- fit
 
@@ -26,6 +26,9 @@ def add_fit_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--lags", type=int, default=DEFAULT_LAGS,
                    help="lag roots (Roger) or aerodynamic states (minimum-state)")
     p.add_argument("--zones", type=int, default=None, help="chordwise gust zones (default from k_max)")
+    p.add_argument("--gust-fit", choices=GUST_FITS, default="taps",
+                   help="taps: every row's gust part on a tap line through a low-pass (default); zones: the "
+                        "gust zones fitted with the modes")
     p.add_argument("--compare", action="store_true",
                    help="also fit Roger with 4 lags and the smallest minimum-state fit reaching its error")
 
@@ -33,19 +36,23 @@ def add_fit_arguments(p: argparse.ArgumentParser) -> None:
 def run_fit(args: argparse.Namespace) -> dict[str, Any]:
     """Return the ``fit`` command's result (keys in docs/cli.md)."""
     return pipeline.fit(args.scenario, method=args.method, n_lags=args.lags, n_zones=args.zones,
-                        zone_split=args.zone_split, compare=args.compare).summary
+                        zone_split=args.zone_split, gust_fit=args.gust_fit, compare=args.compare).summary
 
 
 def human_fit(r: dict[str, Any]) -> str:
     lags = np.asarray(r["lags"], dtype=float)
     lag_text = (", ".join(f"{g:.4g}" for g in lags) if lags.ndim == 1 else
                 "; ".join(", ".join(f"{g:.4g}" for g in row) for row in lags) + " (per row)")
+    cols = "motion columns" if r["gust_fit"] == "taps" else "modes and gust zones"
     lines = [f"{r['method']} fit, lags {lag_text}: {r['n_states']} states "
-             f"({r['n_aero_states']} aerodynamic), {r['gust_zones']} gust zones, stable {r['stable']}",
-             f"fit error relative to each element's max (modes and gust zones): max {r['max_rel_error']:.4f}, "
+             f"({r['n_aero_states']} aerodynamic), {r['gust_zones']} gust inputs "
+             f"({'tap line' if r['gust_fit'] == 'taps' else 'zones'}), stable {r['stable']}",
+             f"fit error relative to each element's max ({cols}): max {r['max_rel_error']:.4f}, "
              f"rms {r['rms_rel_error']:.4f}",
-             f"the aircraft's GAFs [Q_ij | Q_ig] (gust column = zones with their delays): max "
+             f"the aircraft's GAFs [Q_ij | Q_ig] (gust column with the zones' delays): max "
              f"{r['gaf_max_rel_error']:.4f} of each element's max"]
+    if r["gust_rows_max_rel_error"] is not None:
+        lines.append(f"the tap line: every row's gust transfer within {r['gust_rows_max_rel_error']:.4f} of its max")
     lines += [f"control {c['name']}: its column of the GAFs within {c['gaf_max_rel_error']:.2g}, of the loads "
               f"{c['load_max_rel_error'] or 0:.2g} (each element's max), hinge row {c['hinge_max_rel_error']:.2g} "
               "(of the row's max)" for c in r.get("controls", [])]

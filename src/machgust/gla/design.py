@@ -2,10 +2,11 @@
 frequency-domain plant of the GAFs.
 
 Design plant: the continuous state-space model (:mod:`machgust.timedomain.statespace`) driven by the
-scenario's turbulence filter (unit σ_w) through a second-order Padé approximant of each gust zone's
-delay; outputs the sensors, the objective and each chosen control's δ and δ̇, each scaled by its
-open-loop rms (sensors, objective; by the frequency-domain method) or its limit (δ, δ̇), the commands by
-the deflection limits. It is reduced by balanced truncation (:mod:`machgust.gla.reduce`) to the fewest
+scenario's turbulence filter (unit σ_w) through a second-order Padé approximant of each gust input's
+delay (the tap line's taps; an undelayed one takes none); outputs the sensors, the objective and each
+chosen control's δ and δ̇, each scaled by its open-loop rms (sensors, objective; by the frequency-domain
+method) or its limit (δ, δ̇), the commands by the deflection limits.
+It is reduced by balanced truncation (:mod:`machgust.gla.reduce`) to the fewest
 states whose error bound is within ``plant_tolerance`` of the largest Hankel singular value and that stop
 at a gap of at least 2 in them (:func:`~machgust.gla.reduce.separated_order`). On it, ``control.lqr``
 weighs the scaled objective, δ, δ̇ and command alike (unit weights), and ``control.lqe`` takes
@@ -123,22 +124,22 @@ def design_plant(ss, filt, outputs: list[str], commands: list[int]):
     n_z = ss.n_zones
     n_f = filt.a.shape[0]
     n_x = ss.a.shape[0]
-    n = n_f + 2 * n_z + n_x
+    delayed = np.flatnonzero(ss.zone_delays_s > 1e-9)  # an undelayed zone (a tap at 0) takes no Padé states
+    n_p = 2 * delayed.size
+    n = n_f + n_p + n_x
     a = np.zeros((n, n))
     b_e = np.zeros((n, 1))
     a[:n_f, :n_f], b_e[:n_f] = filt.a, filt.b
     zone = np.zeros((n_z, n))  # each zone's gust as a row over the states
-    for z, tau in enumerate(ss.zone_delays_s):
-        if tau <= 1e-9:
-            zone[z, :n_f] = filt.c[0]
-            continue
-        pa, pb, pc, pd = _pade2(float(tau))
-        i = n_f + 2 * z
+    zone[:, :n_f] = filt.c[0]
+    for j, z in enumerate(delayed):
+        pa, pb, pc, pd = _pade2(float(ss.zone_delays_s[z]))
+        i = n_f + 2 * j
         a[i : i + 2, i : i + 2] = pa
         a[i : i + 2, :n_f] = pb @ filt.c
         zone[z, i : i + 2] = pc[0]
         zone[z, :n_f] = pd * filt.c[0]
-    x = slice(n_f + 2 * n_z, n)
+    x = slice(n_f + n_p, n)
     a[x, x] = ss.a
     a[x] += ss.b[:, :n_z] @ zone
     b_u = np.zeros((n, len(commands)))

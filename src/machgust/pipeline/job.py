@@ -75,7 +75,7 @@ def run(scenario: Scenario, logs_dir: str | PathLike[str] = "logs", *, duration_
                                                 others=[("no interference", alone.stats)])]
     tick("figures")
     tm = time_model(sc)
-    files += [str(p) for p in write_fit_figures(tm.continuous.table, tm.continuous.fit, fig_dir)]
+    files += [str(p) for p in write_fit_figures(tm.continuous, tm.b_ref_m, fig_dir)]
     sim = simulate(sc, duration_s=duration_s, seed=seed, model=tm, frequency_domain=coupled,
                    log_path=out / "run.mcap", csv_path=out / "timeseries.csv")
     stages["simulate"] = sim.summary

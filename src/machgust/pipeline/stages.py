@@ -263,7 +263,8 @@ def psd(scenario: Scenario, *, interference: bool | None = None, spectrum: str |
 
 
 def time_model(scenario: Scenario, *, dt_s: float | None = None, method: str = "roger",
-               n_lags: int | None = None, n_zones: int | None = None, zone_split: str = "entering") -> TimeModel:
+               n_lags: int | None = None, n_zones: int | None = None, zone_split: str = "entering",
+               gust_fit: str = "taps") -> TimeModel:
     """Return the scenario's time model: GAF table → rational fit → state space → exact discretisation.
 
     Parameters
@@ -273,6 +274,8 @@ def time_model(scenario: Scenario, *, dt_s: float | None = None, method: str = "
         aerodynamic states (minimum-state); None the default.
     n_zones : chordwise gust zones (default from the highest reduced frequency); ``zone_split``:
         ``"entering"`` or ``"receiving"``.
+    gust_fit : ``"taps"`` (every row's gust part on a tap line through a low-pass) or ``"zones"`` (the zones
+        fitted with the modes); :data:`machgust.timedomain.statespace.GUST_FITS`.
 
     Examples
     --------
@@ -284,7 +287,7 @@ def time_model(scenario: Scenario, *, dt_s: float | None = None, method: str = "
     if method not in FIT_METHODS:
         raise InputError(f"--method: {method!r} is not one of {', '.join(FIT_METHODS)}")
     return build_time_model(scenario, dt_s=dt_s, method=method, n_lags=DEFAULT_LAGS if n_lags is None else n_lags,
-                            n_zones=n_zones, zone_split=zone_split)
+                            n_zones=n_zones, zone_split=zone_split, gust_fit=gust_fit)
 
 
 @dataclass(frozen=True)
@@ -301,7 +304,8 @@ class FitReport:
 
 
 def fit(scenario: Scenario, *, method: str = "roger", n_lags: int | None = None, n_zones: int | None = None,
-        zone_split: str = "entering", compare: bool = False, model: TimeModel | None = None) -> FitReport:
+        zone_split: str = "entering", gust_fit: str = "taps", compare: bool = False,
+        model: TimeModel | None = None) -> FitReport:
     """Return the rational fit of the scenario's GAFs with its errors, poles and stability.
 
     ``compare`` also fits Roger with 4 lags and the smallest minimum-state fit reaching its error;
@@ -315,7 +319,7 @@ def fit(scenario: Scenario, *, method: str = "roger", n_lags: int | None = None,
     (True, True)
     """
     tm = model or time_model(scenario, dt_s=0.005, method=method, n_lags=n_lags, n_zones=n_zones,
-                             zone_split=zone_split)
+                             zone_split=zone_split, gust_fit=gust_fit)
     return FitReport(tm, fit_summary(tm, compare=compare))
 
 

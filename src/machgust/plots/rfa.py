@@ -86,39 +86,52 @@ def write_gust_figures(fig, out: Path) -> list[Path]:
     return written
 
 
-def write_fit_figures(table, fit, out: Path, max_elements: int = 6) -> list[Path]:
-    """Write tabulated vs fitted generalized forces (rows normalised as fitted) as PNG + CSV."""
-    from machgust.timedomain import rfa
+def write_fit_figures(ss, b_ref_m: float, out: Path, max_elements: int = 6) -> list[Path]:
+    """Write the aircraft's GAFs [Q_hj | Q_hg] tabulated (Mach box) against the time model ``ss`` (a
+    :class:`~machgust.timedomain.statespace.StateSpaceModel`) as realised, its gust column the zones
+    summed with their delays, to 1.6 × the table's top, as PNG + CSV (each row normalised by its max);
+    ``b_ref_m``: the reference length [m]."""
+    from machgust.timedomain.statespace import gaf_element_errors
 
     plt = _figure()
-    n_h = table.n_modes
-    q = table.q[:, :n_h, : n_h + table.n_zones]
+    table, fa = ss.table, ss.aero
+    b_ref = b_ref_m
+    n_h, n_z = table.n_modes, table.n_zones
+
+    def gaf(m, k):
+        phase = np.exp(-1j * k[:, None] * table.zones.x_ref_m[None, :] / b_ref)
+        gust = np.einsum("khz,kz->kh", m[:, :n_h, n_h : n_h + n_z], phase)
+        return np.concatenate([m[:, :n_h, :n_h], gust[:, :, None]], axis=2)
+
+    q = gaf(table.q, table.k)
+    k_dense = np.linspace(table.k[0], 1.6 * table.k[-1], 300)
+    qf = gaf(fa.table_transfer(table, k_dense, b_ref, ss.velocity_mps), k_dense)
+    q_tab_fit = fa.table_transfer(table, table.k, b_ref, ss.velocity_mps)
+    err = gaf_element_errors(table.q[:, :n_h, : n_h + n_z], q_tab_fit[:, :n_h, : n_h + n_z], table.k,
+                             table.zones.x_ref_m, b_ref, n_h)
     scale = np.abs(q).max(axis=(0, 2))
     scale[scale == 0] = 1.0
-    qn = q / scale[None, :, None]
-    k_dense = np.linspace(table.k[0], table.k[-1], 200)
-    qf = rfa.evaluate(fit, k_dense)
-    err = fit.errors.element_max
-    # The largest elements of the mode block and of the gust-zone block.
+    qn, qf = q / scale[None, :, None], qf / scale[None, :, None]
+    # The largest elements of the mode block, and the gust column's.
     mag = np.abs(qn).max(axis=0)
-    picks = []
-    for block in (slice(0, n_h), slice(n_h, qn.shape[2])):
-        sub = mag[:, block]
-        order = np.dstack(np.unravel_index(np.argsort(-sub, axis=None), sub.shape))[0]
-        picks += [(int(i), int(j) + block.start) for i, j in order[: max_elements // 2]]
+    sub = mag[:, :n_h]
+    order = np.dstack(np.unravel_index(np.argsort(-sub, axis=None), sub.shape))[0]
+    picks = [(int(i), int(j)) for i, j in order[: max_elements // 2]]
+    picks += [(int(i), n_h) for i in np.argsort(-mag[:, n_h])[: max_elements - len(picks)]]
     fig, axes = plt.subplots(len(picks), 1, figsize=(6, 2.0 * len(picks)), sharex=True)
     cols = [table.k]
     header = ["k"]
     for ax, (i, j) in zip(np.atleast_1d(axes), picks, strict=True):
         ax.plot(table.k, qn[:, i, j].real, "o", ms=3, label="Re (Mach box)")
         ax.plot(table.k, qn[:, i, j].imag, "s", ms=3, label="Im (Mach box)")
-        ax.plot(k_dense, qf[:, i, j].real, "-", lw=1, label="Re (fit)")
-        ax.plot(k_dense, qf[:, i, j].imag, "-", lw=1, label="Im (fit)")
-        kind = "mode" if j < n_h else f"zone {j - n_h + 1}"
+        ax.plot(k_dense, qf[:, i, j].real, "-", lw=1, label="Re (time model)")
+        ax.plot(k_dense, qf[:, i, j].imag, "-", lw=1, label="Im (time model)")
+        ax.axvline(table.k[-1], color="0.6", lw=0.8, ls=":")
+        kind = "mode" if j < n_h else "gust"
         ax.set_ylabel(f"Q[{i},{j}]", fontsize=8)
         ax.set_title(f"row {i}, column {j} ({kind}): max error {err[i, j]:.3g} of its max", fontsize=8)
         cols += [qn[:, i, j].real, qn[:, i, j].imag]
         header += [f"q_{i}_{j}_re", f"q_{i}_{j}_im"]
     np.atleast_1d(axes)[0].legend(fontsize=6, ncol=4)
-    np.atleast_1d(axes)[-1].set_xlabel("reduced frequency k")
+    np.atleast_1d(axes)[-1].set_xlabel("reduced frequency k (dotted: the table's top)")
     return [_csv(out / "fit_elements.csv", header, cols), _save(fig, out / "fit_elements.png")]

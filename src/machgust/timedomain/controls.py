@@ -72,9 +72,7 @@ def realisation_errors(fa, table, b_ref_m: float, velocity_mps: float) -> np.nda
     """Return max_k |fit − Q| / max_k |Q| of every element of ``table.q`` for the fitted aerodynamics
     ``fa`` (a :class:`~machgust.timedomain.statespace.FittedAero`), float (n_rows, n_cols): the
     realisation itself evaluated at the table's k (zones rate-free, as assembled)."""
-    tau = b_ref_m / velocity_mps
-    ss = rfa_time.AeroStateSpace(fa.a_lag, fa.b_lag, fa.c_lag, fa.d0, fa.d1, fa.d2)
-    q_fit = rfa_time.aero_transfer(ss, 1j * table.k / tau)
+    q_fit = fa.table_transfer(table, table.k, b_ref_m, velocity_mps)
     scale = np.abs(table.q).max(axis=0)
     return np.abs(q_fit - table.q).max(axis=0) / np.where(scale > 0, scale, 1.0)
 
@@ -111,7 +109,7 @@ def add_controls(A, B, C, D, names, units, state_names, fa, table, act: Actuator
     m, n_in, b = asm.modes, asm.n_in, asm.b
     n_m = m.size
     n_c = len(act.names)
-    cc = table.control_columns
+    cc = slice(fa.d0.shape[1] - n_c, fa.d0.shape[1])  # the realisation's control columns: its last
     d0, d1, d2 = fa.d0, fa.d1, fa.d2
     om2 = act.omega_rad_s**2
     two_zw = 2.0 * act.damping * act.omega_rad_s

@@ -19,7 +19,7 @@ from machgust.errors import InputError, ModelError
 from machgust.gust.section import TurbulenceSpec, scenario_turbulence
 from machgust.scenario.loader import Scenario
 from machgust.timedomain.discrete import DiscreteModel
-from machgust.timedomain.statespace import DEFAULT_LAGS, StateSpaceModel
+from machgust.timedomain.statespace import DEFAULT_LAGS, GUST_FITS, StateSpaceModel
 
 BEYOND_GAF_WARN = 0.10  # warn when more of an output's time-domain variance lies beyond the GAF table
 
@@ -57,10 +57,11 @@ class TimeModel:
 
 def build_time_model(scenario: Scenario, *, dt_s: float | None = 0.005, method: str = "roger",
                      n_lags: int = DEFAULT_LAGS, n_zones: int | None = None,
-                     zone_split: str = "entering") -> TimeModel:
+                     zone_split: str = "entering", gust_fit: str = "taps") -> TimeModel:
     """Return the continuous and discrete aeroelastic models of ``scenario`` (needs [structure]).
 
-    ``dt_s`` None: the step is chosen from the scenario's band (:func:`machgust.timedomain.timestep.choose_dt`)."""
+    ``dt_s`` None: the step is chosen from the scenario's band (:func:`machgust.timedomain.timestep.choose_dt`).
+    ``gust_fit``: how the gust columns are carried (:data:`~machgust.timedomain.statespace.GUST_FITS`)."""
     from machgust.aero.coefficients import aero_from_scenario
     from machgust.aero.gaf import default_k, warn_box_band
     from machgust.aero.table import GustZones, aero_table, default_zone_count
@@ -73,6 +74,8 @@ def build_time_model(scenario: Scenario, *, dt_s: float | None = 0.005, method: 
                          f"{NO_STRUCTURE_HINT}")
     if n_lags < 1:
         raise InputError(f"--lags: {n_lags} must be ≥ 1")
+    if gust_fit not in GUST_FITS:
+        raise InputError(f"--gust-fit: {gust_fit!r} is not one of {', '.join(GUST_FITS)}")
     fl, ref = scenario.flight, scenario.reference
     model = scenario_modal_model(scenario)
     setup = aero_from_scenario(scenario)
@@ -88,7 +91,7 @@ def build_time_model(scenario: Scenario, *, dt_s: float | None = 0.005, method: 
     table = aero_table(setup, model, k, GustZones.uniform(grid.x0, grid.x0 + length, nz), fl.dynamic_pressure_pa,
                        split=zone_split, controls=scenario.controls)
     ss = build_state_space(model, table, b_ref_m=ref.b_ref_m, velocity_mps=fl.velocity_mps, method=method,
-                           n_lags=n_lags, controls=scenario.controls)
+                           n_lags=n_lags, controls=scenario.controls, gust=gust_fit)
     if not ss.is_stable():
         worst = ss.poles()[np.argmax(ss.poles().real)]
         others = " or ".join(f"--method {m}" for m in FIT_METHODS if m != method)
@@ -142,7 +145,6 @@ def fit_summary(tm: TimeModel, *, compare: bool = False) -> dict[str, Any]:
     """Return the ``fit`` command's JSON-able result for a time model: the lags, the state count, the fit's
     errors per element (fitted rows and the aircraft's GAFs with the gust zones' delays), stability and poles;
     with ``compare``, Roger with 4 lags against the smallest minimum-state fit reaching its error."""
-    from machgust.timedomain import rfa
     from machgust.timedomain.statespace import gaf_element_errors
 
     ss = tm.continuous
@@ -150,9 +152,11 @@ def fit_summary(tm: TimeModel, *, compare: bool = False) -> dict[str, Any]:
     n_h = ss.table.n_modes
     e = fit.errors.element_max
     q = ss.table.q[:, :n_h, : n_h + ss.table.n_zones]
-    row_scale = np.abs(q).max(axis=(0, 2))  # the fit is of the rows scaled to their max (fit_aero)
-    q_fit = rfa.evaluate(fit, ss.table.k)[:, :n_h] * row_scale[None, :, None]  # minimum-state: one fit of every row
+    assert ss.aero is not None  # build_time_model keeps its fitted aerodynamics
+    # The realisation itself (its gust columns: zones or the tap line), in the table's layout.
+    q_fit = ss.aero.table_transfer(ss.table, ss.table.k, tm.b_ref_m, ss.velocity_mps)[:, :n_h, : n_h + ss.table.n_zones]
     e_gaf = gaf_element_errors(q, q_fit, ss.table.k, ss.table.zones.x_ref_m, tm.b_ref_m, n_h)
+    taps = ss.aero.taps
     poles = ss.poles()
     return {
         "method": tm.method,
@@ -160,6 +164,8 @@ def fit_summary(tm: TimeModel, *, compare: bool = False) -> dict[str, Any]:
         "n_states": int(ss.a.shape[0]),
         "n_aero_states": int(ss.a.shape[0] - (2 * n_h - 1) - 2 * ss.table.n_controls),
         "gust_zones": int(ss.zone_delays_s.size),
+        "gust_fit": "zones" if taps is None else "taps",
+        "gust_rows_max_rel_error": None if taps is None else float(taps.errors.max()),
         "max_rel_error": fit.errors.max_rel_error,
         "rms_rel_error": fit.errors.rms_rel_error,
         "elements": [{"i": i, "j": j, "max_rel_error": float(e[i, j])} for i in range(e.shape[0])
@@ -188,15 +194,18 @@ def control_fit_errors(tm: TimeModel) -> list[dict[str, Any]]:
         return []
     e = realisation_errors(ss.aero, tab, tm.b_ref_m, ss.velocity_mps)
     n_h, n_l = tab.n_modes, len(tab.load_names)
-    tau = tm.b_ref_m / ss.velocity_mps
-    from machgust.timedomain import rfa_statespace as rfa_time
+    # The hinge rows, their zones summed with their delays into one gust column (the tap line carries
+    # only that sum).
+    phase = np.exp(-1j * tab.k[:, None] * tab.zones.x_ref_m[None, :] / tm.b_ref_m)
+    fitted = ss.aero.table_transfer(tab, tab.k, tm.b_ref_m, ss.velocity_mps)
 
-    fa = ss.aero
-    hinge = tab.q[:, tab.hinge_rows]
-    fitted = rfa_time.aero_transfer(rfa_time.AeroStateSpace(fa.a_lag, fa.b_lag, fa.c_lag[tab.hinge_rows],
-                                                            fa.d0[tab.hinge_rows], fa.d1[tab.hinge_rows],
-                                                            fa.d2[tab.hinge_rows]), 1j * tab.k / tau)
-    row_err = np.abs(fitted - hinge).max(axis=(0, 2)) / np.maximum(np.abs(hinge).max(axis=(0, 2)), 1e-300)
+    def summed(m):
+        h = m[:, tab.hinge_rows]
+        return np.concatenate([h[:, :, :n_h], np.einsum("krz,kz->kr", h[:, :, tab.zone_columns], phase)[:, :, None],
+                               h[:, :, tab.control_columns]], axis=2)
+
+    hinge, fit_h = summed(tab.q), summed(fitted)
+    row_err = np.abs(fit_h - hinge).max(axis=(0, 2)) / np.maximum(np.abs(hinge).max(axis=(0, 2)), 1e-300)
     out = []
     for c, name in enumerate(tab.controls):
         col = tab.control_columns.start + c

@@ -31,6 +31,7 @@ from machgust.response.loads import default_pilot_x_m, inertial_rows
 from machgust.timedomain import rfa
 from machgust.timedomain import rfa_statespace as rfa_time
 from machgust.timedomain.discrete import DiscreteModel
+from machgust.timedomain.gust_taps import TapLine
 
 #: Lag roots of the time model's Roger fits (each row group): with gust columns that fall off
 #: beyond the table (``proper``) and lags kept apart, 8 reach 1 % of every element's max on the
@@ -125,22 +126,74 @@ class FittedAero:
     fit: rfa.RogerFit | rfa.MinimumStateFit | rfa.RowwiseRogerFit
     hinge_fit: rfa.RogerFit | None = None
     """The Roger fit of the hinge-moment rows (None without controls)."""
+    taps: TapLine | None = None
+    """The gust columns' tap line (None: the columns after the modes are the table's zones)."""
+
+    def lag_state_names(self) -> list[str]:
+        """Names of the lag states: ``lag_<i>`` of the rational fit, then per table row r the tap line's
+        low-pass states ``gust_lpf_<r>``, ``gust_lpfdot_<r>`` (1-based)."""
+        n_s = 0 if self.taps is None else 2 * self.taps.h.shape[0]
+        names = [f"lag_{i + 1}" for i in range(self.a_lag.shape[0] - n_s)]
+        for r in range(n_s // 2):
+            names += [f"gust_lpf_{r + 1}", f"gust_lpfdot_{r + 1}"]
+        return names
+
+    def n_gust(self, table: AeroTable) -> int:
+        """The gust inputs of the realisation: its taps, or the table's zones."""
+        return self.taps.n_taps if self.taps is not None else table.n_zones
+
+    def gust_delays_s(self, table: AeroTable, velocity_mps: float) -> np.ndarray:
+        """Each gust input's delay behind the gust at x = 0 [s]."""
+        return self.taps.delays_s.copy() if self.taps is not None else table.zones.delays_s(velocity_mps)
+
+    def table_transfer(self, table: AeroTable, k: np.ndarray, b_ref_m: float, velocity_mps: float) -> np.ndarray:
+        """Return the realisation at reduced frequencies ``k`` in the table's layout, complex
+        (n_k, n_rows, n_cols) (rows and columns of ``table.q``; zones rate-free, as assembled). With a tap
+        line, its whole gust transfer is put in the first zone's column (undone by that zone's delay), so
+        that the zones summed with their delays give it and the other zone columns are zero."""
+        tau = b_ref_m / velocity_mps
+        k = np.asarray(k, float)
+        q = rfa_time.aero_transfer(rfa_time.AeroStateSpace(self.a_lag, self.b_lag, self.c_lag, self.d0, self.d1,
+                                                           self.d2), 1j * k / tau)
+        if self.taps is None:
+            return q
+        n_h, n_t = table.n_modes, self.taps.n_taps
+        omega = k / tau
+        out = np.zeros((k.size, *table.q.shape[1:]), complex)
+        out[:, :, :n_h] = q[:, :, :n_h]
+        out[:, :, table.control_columns] = q[:, :, n_h + n_t :]
+        gust = np.einsum("krt,kt->kr", q[:, :, n_h : n_h + n_t],
+                         np.exp(-1j * omega[:, None] * self.taps.delays_s[None, :]))
+        tau_1 = table.zones.delays_s(velocity_mps)[0]
+        out[:, :, n_h] = gust * np.exp(1j * omega * tau_1)[:, None]
+        return out
+
+
+GUST_FITS = ("taps", "zones")
+"""How the time model carries the gust columns: ``taps`` — every row's gust part on a tap line through a
+low-pass (:mod:`machgust.timedomain.gust_taps`), the rational fit of the motion and control columns only;
+``zones`` — the table's zones fitted with the modes (rate-free lag terms that extrapolate beyond the table)."""
 
 
 def fit_aero(table: AeroTable, *, b_ref_m: float, velocity_mps: float, method: str = "roger",
-             n_lags: int = DEFAULT_LAGS) -> FittedAero:
+             n_lags: int = DEFAULT_LAGS, gust: str = "taps") -> FittedAero:
     """Return the rational fit of ``table`` in time-domain form (see the module docstring).
 
-    With controls, the modes and zones of the mode and load rows are fitted exactly as without them,
+    With controls, the modes (and zones) of the mode and load rows are fitted exactly as without them,
     the control columns at those lags, and the hinge rows as a row group of their own
-    (:mod:`machgust.timedomain.controls`)."""
+    (:mod:`machgust.timedomain.controls`). ``gust``: one of :data:`GUST_FITS`; with ``taps`` the
+    realisation's columns are [modes, taps, controls] and its lag states end with the low-pass states."""
+    if gust not in GUST_FITS:
+        raise InputError(f"--gust-fit: {gust!r} is not one of {', '.join(GUST_FITS)}")
+    taps = gust == "taps"
     n_h, n_z = table.n_modes, table.zones.x_ref_m.size
     n_c, n_rows = table.n_controls, n_h + len(table.load_names)
-    q = table.q[:, :n_rows, : n_h + n_z] if n_c else table.q
+    n_g = 0 if taps else n_z  # fitted gust columns
+    q = table.q[:, :n_rows, : n_h + n_g]
     scale_rows = np.abs(q).max(axis=(0, 2))
     scale_rows[scale_rows == 0] = 1.0
     qn = q / scale_rows[None, :, None]
-    zone_cols = np.r_[np.zeros(n_h, bool), np.ones(n_z, bool)]
+    zone_cols = np.r_[np.zeros(n_h, bool), np.ones(n_g, bool)]
     # Roger rows are independent given the lags: the generalized forces and the load rows each get
     # their own optimised lags (same state count as one shared set).
     groups = ([np.arange(n_h), np.arange(n_h, q.shape[1])] if method in ("roger", "roger-minimax")
@@ -165,18 +218,42 @@ def fit_aero(table: AeroTable, *, b_ref_m: float, velocity_mps: float, method: s
 
         qc = table.q[:, :n_rows, table.control_columns] / scale_rows[None, :, None]
         aero = fit_control_columns(aero, qc, table.k, b_ref_m, velocity_mps)
-        hinge = table.q[:, table.hinge_rows]
+        cols = np.r_[np.arange(n_h + n_g), np.arange(table.control_columns.start, table.control_columns.stop)]
+        hinge = table.q[:, table.hinge_rows][:, :, cols]
         scale_h = np.abs(hinge).max(axis=(0, 2))
         scale_h[scale_h == 0] = 1.0
         all_zone_cols = np.r_[zone_cols, np.zeros(n_c, bool)]
         hinge_fit, hpart = _fit_rows(hinge / scale_h[None, :, None], table.k, all_zone_cols, "roger", n_lags,
                                      b_ref_m, velocity_mps)
         aero = _stack_rows([(np.arange(n_rows), aero), (np.arange(n_rows, table.q.shape[1]), hpart)],
-                           table.q.shape[1], table.q.shape[2])
+                           table.q.shape[1], n_h + n_g + n_c)
         scale_rows = np.r_[scale_rows, scale_h]
     s = scale_rows[:, None]
-    return FittedAero(aero.d0 * s, aero.d1 * s, aero.d2 * s, aero.c_lag * s, aero.a_lag, aero.b_lag, fits[0],
-                      hinge_fit)
+    d0, d1, d2, c_lag, a_lag, b_lag = aero.d0 * s, aero.d1 * s, aero.d2 * s, aero.c_lag * s, aero.a_lag, aero.b_lag
+    line = None
+    if taps:
+        from machgust.timedomain.gust_taps import fit_tap_line
+
+        line = fit_tap_line(table, b_ref_m=b_ref_m, velocity_mps=velocity_mps)
+        d0, d1, d2, c_lag, a_lag, b_lag = _with_tap_line(d0, d1, d2, c_lag, a_lag, b_lag, line, n_h, velocity_mps)
+    return FittedAero(d0, d1, d2, c_lag, a_lag, b_lag, fits[0], hinge_fit, line)
+
+
+def _with_tap_line(d0, d1, d2, c_lag, a_lag, b_lag, line, n_h: int, velocity_mps: float):
+    """Return the realisation's matrices with the tap columns inserted after the modes and the low-pass
+    states appended after the lag states (:meth:`~machgust.timedomain.gust_taps.TapLine.lag_form`)."""
+    la, lb, lc, ld0 = line.lag_form(velocity_mps)
+    n_rows, n_t = ld0.shape
+    n_l, n_s = a_lag.shape[0], la.shape[0]
+
+    def cols(m, taps):
+        return np.hstack([m[:, :n_h], taps, m[:, n_h:]])
+
+    zeros = np.zeros((n_rows, n_t))
+    a = np.zeros((n_l + n_s, n_l + n_s))
+    a[:n_l, :n_l], a[n_l:, n_l:] = a_lag, la
+    b = np.vstack([cols(b_lag, np.zeros((n_l, n_t))), cols(np.zeros((n_s, b_lag.shape[1])), lb)])
+    return cols(d0, ld0), cols(d1, zeros), cols(d2, zeros), np.hstack([c_lag, lc]), a, b
 
 
 def gaf_element_errors(q: np.ndarray, q_fit: np.ndarray, k: np.ndarray, x_ref_m: np.ndarray, b_ref_m: float,
@@ -200,10 +277,11 @@ def gaf_element_errors(q: np.ndarray, q_fit: np.ndarray, k: np.ndarray, x_ref_m:
 
 def build_state_space(model, table: AeroTable, *, b_ref_m: float, velocity_mps: float, method: str = "roger",
                       n_lags: int = DEFAULT_LAGS, pilot_x_m: float | None = None,
-                      controls: Sequence = ()) -> StateSpaceModel:
+                      controls: Sequence = (), gust: str = "taps") -> StateSpaceModel:
     """Fit ``table`` and assemble the continuous free-flying model (see the module docstring);
-    ``controls``: the table's :class:`~machgust.scenario.controls.ControlSurface` entries (their actuators)."""
-    fa = fit_aero(table, b_ref_m=b_ref_m, velocity_mps=velocity_mps, method=method, n_lags=n_lags)
+    ``controls``: the table's :class:`~machgust.scenario.controls.ControlSurface` entries (their actuators);
+    ``gust``: how the gust columns are carried (:data:`GUST_FITS`)."""
+    fa = fit_aero(table, b_ref_m=b_ref_m, velocity_mps=velocity_mps, method=method, n_lags=n_lags, gust=gust)
     return assemble_free(model, table, fa, b_ref_m=b_ref_m, velocity_mps=velocity_mps, pilot_x_m=pilot_x_m,
                          controls=controls)
 
@@ -213,7 +291,7 @@ def assemble_free(model, table: AeroTable, fa: FittedAero, *, b_ref_m: float, ve
     """Return the free-flying model: every mode (rigid plunge and pitch too) is a state; with controls
     also each actuator's [δ, δ̇], the commands as inputs after the zones
     (:func:`machgust.timedomain.controls.add_controls`)."""
-    n_h, n_z = table.n_modes, table.zones.x_ref_m.size
+    n_h, n_z = table.n_modes, fa.n_gust(table)
     fit = fa.fit
     d0, d1, d2, c_lag, a_lag, b_lag = fa.d0, fa.d1, fa.d2, fa.c_lag, fa.a_lag, fa.b_lag
     b, u = b_ref_m, velocity_mps
@@ -272,8 +350,7 @@ def assemble_free(model, table: AeroTable, fa: FittedAero, *, b_ref_m: float, ve
         units.append(un)
         c_rows.append(row_x[None])
         d_rows.append(row_w[None])
-    state_names = ([f"q_{n}" for n in model.names] + [f"qdot_{n}" for n in model.names]
-                   + [f"lag_{i + 1}" for i in range(n_l)])
+    state_names = [f"q_{n}" for n in model.names] + [f"qdot_{n}" for n in model.names] + fa.lag_state_names()
     C, D = np.vstack(c_rows), np.vstack(d_rows)
     if table.n_controls:
         from machgust.timedomain.controls import Actuators, Assembly, add_controls
@@ -297,7 +374,7 @@ def assemble_free(model, table: AeroTable, fa: FittedAero, *, b_ref_m: float, ve
         names, units = [names[i] for i in out], [units[i] for i in out]
     A = _settle_flight_path_mode(A, velocity_mps / b_ref_m)
     return StateSpaceModel(A, B, C, D, tuple(state_names), tuple(names), tuple(units),
-                           table.zones.delays_s(velocity_mps), float(velocity_mps), fit, table, fa,
+                           fa.gust_delays_s(table, velocity_mps), float(velocity_mps), fit, table, fa,
                            tuple(c.name for c in controls))
 
 
@@ -388,9 +465,10 @@ def discretize(ss: StateSpaceModel, dt_s: float, *, other_inputs: tuple[tuple[st
         raise InputError(f"--dt-s: {dt_s} must be a positive step [s]")
     # ZOH discretisation is exact for any dt; what dt must resolve is the oscillatory modes (an
     # input sampled at dt carries nothing above the Nyquist frequency π/dt): at least 4 samples a
-    # period of the fastest lightly damped pole. Real (lag) poles may be faster than 1/dt.
+    # period of the fastest lightly damped pole (damping ratio under 0.6). Real (lag) poles, and the gust tap
+    # line's Butterworth low-pass (ζ = 0.707), may be faster than 1/dt.
     p = ss.poles()
-    osc = p[np.abs(p.imag) > np.abs(p.real)]
+    osc = p[-p.real < 0.6 * np.abs(p)]
     w_max = float(np.abs(osc).max()) if osc.size else 0.0
     if w_max * dt_s > math.pi / 2:
         raise ModelError(f"--dt-s: {dt_s:g} s is too coarse for the model's fastest oscillatory pole "
@@ -458,7 +536,7 @@ def assemble_cosim(model, table: AeroTable, fa: FittedAero, *, b_ref_m: float, v
     hinge moment); the deflection's lift and moment are in ``lift_N`` and ``pitch_moment_Nm``. Without
     them the control columns are left out (δ = 0).
     """
-    n_h, n_z = table.n_modes, table.zones.x_ref_m.size
+    n_h, n_z = table.n_modes, fa.n_gust(table)
     if n_h < 2 or model.names[:2] != ("plunge", "pitch"):
         raise InputError("cosim block: the modal model must start with rigid plunge and pitch")
     d0, d1, d2, c_lag, a_lag, b_lag = fa.d0, fa.d1, fa.d2, fa.c_lag, fa.a_lag, fa.b_lag
@@ -538,7 +616,7 @@ def assemble_cosim(model, table: AeroTable, fa: FittedAero, *, b_ref_m: float, v
         C.append(cx)
         D.append(du)
     state_names = ([f"q_{n}" for n in model.names[2:]] + [f"qdot_{n}" for n in model.names[2:]]
-                   + [f"lag_{i + 1}" for i in range(n_l)])
+                   + fa.lag_state_names())
     c_out, d_out = np.vstack(C), np.vstack(D)
     if controls and table.n_controls:
         from machgust.timedomain.controls import Actuators, Assembly, add_controls
@@ -554,4 +632,4 @@ def assemble_cosim(model, table: AeroTable, fa: FittedAero, *, b_ref_m: float, v
     elif controls:
         raise InputError("cosim block: controls given but the GAF table has no control columns")
     return StateSpaceModel(A, B, c_out, d_out, tuple(state_names), tuple(names), tuple(units),
-                           table.zones.delays_s(velocity_mps), float(velocity_mps), fa.fit, table, fa)
+                           fa.gust_delays_s(table, velocity_mps), float(velocity_mps), fa.fit, table, fa)

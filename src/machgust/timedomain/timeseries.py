@@ -80,10 +80,17 @@ def joint_system(model: DiscreteModel, filt: DiscreteFilter) -> JointSystem:
 
 
 def sample_state(js: JointSystem, rng: np.random.Generator) -> np.ndarray:
-    """Return one draw of the joint state from its stationary covariance."""
-    vals, vecs = np.linalg.eigh(js.covariance)
+    """Return one draw of the joint state from its stationary covariance.
+
+    The covariance is factored in correlation form, D⁻¹PD⁻¹ with D its standard deviations: the states'
+    scales span many decades (gust samples, modal coordinates, force-sized lag states), and clipping the
+    rounding-level negative eigenvalues of P itself would put errors of the largest variance's size on
+    the smallest ones (measured: 200× a load's stationary variance at the start of a closed-loop record)."""
+    std = np.sqrt(np.clip(np.diag(js.covariance), 0.0, None))
+    unit = np.where(std > 0, std, 1.0)
+    vals, vecs = np.linalg.eigh(js.covariance / np.outer(unit, unit))
     vals = np.clip(vals, 0.0, None)
-    return vecs @ (np.sqrt(vals) * rng.standard_normal(vals.size))
+    return std * (vecs @ (np.sqrt(vals) * rng.standard_normal(vals.size)))
 
 
 @dataclass(frozen=True)
@@ -117,26 +124,38 @@ def stationary_rms(js: JointSystem) -> np.ndarray:
     return np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", js.g, js.covariance, js.g), 0.0))
 
 
-_BANDWIDTH_BLOCK = 128
+def statistical_bandwidth_hz(js: JointSystem, dt_s: float) -> np.ndarray:
+    """Return B_e = (∫G df)²/∫G² df [Hz] of each output's one-sided spectrum G (to Nyquist), exactly.
 
+    By Parseval, ∫₀^{f_N} G² df = 2 dt Σ_m R[m]² over the output's autocovariance R[m] = g Φ^|m| P gᵀ,
+    and Σ_{m≥0} R[m]² = g X gᵀ with X = Φ X Φᵀ + v vᵀ, v = P gᵀ (a Stein equation per output). One
+    bilinear transform and one real Schur form of Φ serve every output; each then takes one triangular
+    Sylvester solve. No frequency grid, so a lightly damped peak (a closed loop's, say) is never missed
+    — a grid coarser than the peak's width overstates B_e and understates the rms interval.
+    """
+    from scipy.linalg import lu_factor, lu_solve, schur
+    from scipy.linalg.lapack import dtrsyl
 
-def statistical_bandwidth_hz(js: JointSystem, dt_s: float, n_freq: int = 4096) -> np.ndarray:
-    """Return B_e = (∫G df)²/∫G² df [Hz] of each output's spectrum (one-sided, to Nyquist)."""
-    from machgust.timedomain._blas import single_blas_thread
-
-    f = np.linspace(0.0, 0.5 / dt_s, n_freq)
-    zinv = np.exp(-2j * np.pi * f * dt_s)
-    eye = np.eye(js.phi.shape[0])
-    spec = np.empty((f.size, js.g.shape[0]))
-    # Stacked solves, a block of frequencies at a time, BLAS on one thread: the matrices are small, and
-    # threads only contend (with each other and with other processes) on them.
-    with single_blas_thread():
-        for lo in range(0, f.size, _BANDWIDTH_BLOCK):
-            z = zinv[lo : lo + _BANDWIDTH_BLOCK, None, None]
-            h = js.g @ np.linalg.solve(eye - js.phi * z, js.gamma * z)
-            spec[lo : lo + z.shape[0]] = np.sum(np.abs(h) ** 2, axis=2)
-    df = f[1] - f[0]
-    return (spec.sum(axis=0) * df) ** 2 / np.maximum((spec**2).sum(axis=0) * df, 1e-300)
+    phi = js.phi
+    n = phi.shape[0]
+    eye = np.eye(n)
+    lu = lu_factor(phi + eye)
+    # X − Φ X Φᵀ = W  ⇔  M X + X Mᵀ = −2 (Φ + I)⁻¹ W (Φ + I)⁻ᵀ,  M = (Φ + I)⁻¹ (Φ − I)
+    t, u = schur(lu_solve(lu, phi - eye), output="real")
+    out = np.zeros(js.g.shape[0])
+    for i, g in enumerate(js.g):
+        v = js.covariance @ g
+        r0 = float(g @ v)
+        if r0 <= 0.0:
+            continue  # an output the noise does not reach: no bandwidth (rms_interval gives [0, 0])
+        s = u.T @ lu_solve(lu, v)
+        y, scale, info = dtrsyl(t, t, -2.0 * np.outer(s, s), trana="N", tranb="T", isgn=1)
+        if info < 0:
+            raise RuntimeError(f"statistical bandwidth: LAPACK dtrsyl argument {-info} is invalid")
+        gu = u.T @ g
+        sum_sq = float(gu @ (y / scale) @ gu)  # Σ_{m≥0} R[m]²
+        out[i] = r0 * r0 / (2.0 * dt_s * max(2.0 * sum_sq - r0 * r0, 1e-300))
+    return out
 
 
 def rms_interval(rms_pred: np.ndarray, bandwidth_hz: np.ndarray, duration_s: float,
