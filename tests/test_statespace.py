@@ -260,6 +260,23 @@ def test_minimum_state_reaches_roger_with_fewer_states(seed_time_model):
     assert c["roger"]["max_rel_error"] <= c["roger"]["heuristic_max_rel_error"]
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize(("which", "states"), [("seed", 12), ("sst", 28)])
+def test_minimum_state_time_model_is_stable_within_2pct_with_fewer_aero_states(which, states, request):
+    # The minimum-state time model (one fit of every row's motion columns, ``states`` shared states; the
+    # gust on the tap line): stable, each fitted element within 2 % of its max over the table (and the
+    # aircraft's GAFs likewise), with fewer aerodynamic states than the default Roger model. Measured:
+    # seed 0.96 % with 36 against 120; SST 1.62 % with 112 against 140 (8 states: 9.6 %, 24: 1.99 %).
+    from machgust.timedomain.model import fit_summary
+
+    sc = request.getfixturevalue(f"{which}_scenario")
+    roger = fit_summary(request.getfixturevalue(f"{which}_time_model"))
+    r = fit_summary(build_time_model(sc, method="minimum-state", n_lags=states))
+    assert r["stable"] and r["method"] == "minimum-state"
+    assert r["max_rel_error"] <= 0.02 and r["gaf_max_rel_error"] <= 0.02, r["max_rel_error"]
+    assert r["n_aero_states"] < roger["n_aero_states"], (r["n_aero_states"], roger["n_aero_states"])
+
+
 def test_control_state_space_has_named_signals(sst_time_model):
     import control
 
@@ -429,8 +446,8 @@ def test_modal_batch_path_matches_extended_precision(which, threads, request):
     # The turbulence batch path runs in eigenvector coordinates of the balanced A; its rounding,
     # ~cond(V)·ε times the outputs' cancellation, is checked against an 80-bit run of the dense
     # recursion, 20k steps from a gust's state, with the eigen-decomposition computed under 1 and 2
-    # BLAS threads. Measured with the gust tap line: SST 1.0e-11 (cond 6e3), seed 6.5e-12 (cond 370)
-    # of each output's peak, under 1 and 2 threads alike.
+    # BLAS threads. Measured with the gust tap line: SST 1.1e-11 / 8.7e-12 (cond 6e3), seed
+    # 6.5e-12 (cond 370) of each output's peak.
     from threadpoolctl import threadpool_limits
 
     from machgust.timedomain.discrete import modal_form, simulate_modal

@@ -85,6 +85,8 @@ def _load() -> ctypes.CDLL | None:
         lib.mg_step.restype = None
         lib.mg_modal_y.argtypes = [lng, lng, lng, lng, lng, *([dp] * 10)]
         lib.mg_modal_y.restype = None
+        lib.mg_modal_states.argtypes = [lng, lng, lng, *([dp] * 6)]
+        lib.mg_modal_states.restype = None
         _lib = lib
     except (OSError, subprocess.SubprocessError) as exc:
         log.warning("compiled batch recursion unavailable (%s); using numpy", exc)
@@ -117,21 +119,40 @@ def lti_outputs(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray, u: n
     return y
 
 
+#: Steps per block of :func:`modal_outputs`: its input and output products are BLAS matrix products over
+#: a block (the block's arrays stay within a few MB).
+MODAL_BLOCK = 4096
+
+
 def modal_outputs(form, u: np.ndarray, state: np.ndarray) -> np.ndarray | None:
     """Return y (n, n_y) of a :class:`machgust.timedomain.discrete.ModalForm` driven by u (n, n_u), updating its
-    state [r, Re z, Im z] (float, contiguous) in place; None when the compiled loop is unavailable."""
+    state [r, Re z, Im z] (float, contiguous) in place; None when the compiled loop is unavailable.
+
+    Block by block: B u and D u of the block's steps as one matrix product each, the diagonal recursion in
+    C (storing the block's modal states), then C s as one product; the products on one BLAS thread, so
+    the bits do not depend on the thread count."""
+    from machgust.timedomain._blas import single_blas_thread
+
     lib = _load()
     if lib is None:
         return None
     u = np.ascontiguousarray(u, dtype=float)
-    n, nu = u.shape
+    n, _ = u.shape
     nr, npairs, ny = form.lam_real.size, form.lam_pair.size, form.d.shape[0]
     y = np.empty((n, ny))
-    work = np.empty(state.size)
-    inputs = [np.ascontiguousarray(a, dtype=float) for a in (
-        form.lam_real, form.lam_pair.real, form.lam_pair.imag, form.b.T, form.c, form.d)]
+    lam = [np.ascontiguousarray(a, dtype=float) for a in (form.lam_real, form.lam_pair.real, form.lam_pair.imag)]
+    bt, ct, dt = (np.ascontiguousarray(m.T, dtype=float) for m in (form.b, form.c, form.d))
     dp = ctypes.POINTER(ctypes.c_double)
-    lib.mg_modal_y(n, nr, npairs, nu, ny, *(a.ctypes.data_as(dp) for a in (*inputs, u, y, state, work)))
+    block = min(MODAL_BLOCK, max(n, 1))
+    sout = np.empty((block, state.size))
+    with single_blas_thread():
+        for lo in range(0, n, block):
+            uk = u[lo : lo + block]
+            m = uk.shape[0]
+            bu = np.ascontiguousarray(uk @ bt)
+            lib.mg_modal_states(m, nr, npairs, *(a.ctypes.data_as(dp) for a in (*lam, bu, sout, state)))
+            np.matmul(sout[:m], ct, out=y[lo : lo + m])
+            y[lo : lo + m] += uk @ dt
     return y
 
 

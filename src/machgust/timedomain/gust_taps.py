@@ -38,7 +38,7 @@ CORNER = 1.5
 #: Taps per period of the table's top frequency (Δ = 1/(TAPS_PER_PERIOD · f_top)).
 TAPS_PER_PERIOD = 6.0
 #: The kernel's length beyond the last zone delay, in units of b_ref/U.
-KERNEL_CHORDS = 24.0
+KERNEL_CHORDS = 16.0
 #: End of the taper beyond the table, over its top frequency.
 TRANSITION = 1.6
 #: Weight of the stop band (zero target from the taper's end to π/Δ) in the least squares.

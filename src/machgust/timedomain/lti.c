@@ -112,3 +112,23 @@ void mg_modal_y(long n, long nr, long np, long nu, long ny, const double *lr, co
         }
     }
 }
+
+/* The modal recursion alone, its inputs already multiplied (bu = U B^T, n * ns, row-major, by BLAS):
+ * sout[k] = s before step k's update, then s <- Lambda s + bu[k] (as in mg_modal_y). s is updated in place. */
+void mg_modal_states(long n, long nr, long np, const double *lr, const double *lpr, const double *lpi,
+                     const double *bu, double *sout, double *s)
+{
+    const long ns = nr + 2 * np;
+    double *zr = s + nr, *zi = s + nr + np;
+    for (long k = 0; k < n; ++k) {
+        const double *bk = bu + k * ns;
+        double *ok = sout + k * ns;
+        for (long j = 0; j < ns; ++j) ok[j] = s[j];
+        for (long j = 0; j < nr; ++j) s[j] = lr[j] * s[j] + bk[j];
+        for (long j = 0; j < np; ++j) {
+            const double a = zr[j], b = zi[j];
+            zr[j] = (lpr[j] * a - lpi[j] * b) + bk[nr + j];
+            zi[j] = (lpr[j] * b + lpi[j] * a) + bk[nr + np + j];
+        }
+    }
+}
