@@ -10,6 +10,11 @@ realised with lag states ξ driven by the modal rates and (rate-free form) by th
 
     ξ' = A_lag ξ + B_m ȧ/b + A_lag B_g w/U,  f = D0 u + D1 u̇_m + D2 ü_m + C ξ + C B_g w/U,
 
+By default (``gust="taps"``, :data:`GUST_FITS`) the zone columns are not fitted: every row's gust part is
+a tap line through a low-pass (:mod:`machgust.timedomain.gust_taps`), appended to the realisation as
+columns after the modes (the taps, per unit w/U) and low-pass states after the lag states, in the same
+rate-free form with no feed-through; the model's gust inputs are then the taps.
+
 Structure: M ä + C_s ȧ + K a = f_h, with the hysteretic damping g_i replaced by the viscous
 c_i = g_i ω_i M_i (equal at resonance). States: [a (n_h), ȧ (n_h), ξ (n_lag)]; ä is eliminated
 through (M − D2_hh/b).
