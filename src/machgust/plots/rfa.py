@@ -91,24 +91,20 @@ def write_fit_figures(ss, b_ref_m: float, out: Path, max_elements: int = 6) -> l
     :class:`~machgust.timedomain.statespace.StateSpaceModel`) as realised, its gust column the zones
     summed with their delays, to 1.6 × the table's top, as PNG + CSV (each row normalised by its max);
     ``b_ref_m``: the reference length [m]."""
-    from machgust.timedomain.statespace import gaf_element_errors
+    from machgust.timedomain.statespace import gaf_element_errors, zones_summed
 
     plt = _figure()
     table, fa = ss.table, ss.aero
-    b_ref = b_ref_m
-    n_h, n_z = table.n_modes, table.n_zones
+    n_h, gf = table.n_modes, slice(0, table.n_modes + table.n_zones)
 
     def gaf(m, k):
-        phase = np.exp(-1j * k[:, None] * table.zones.x_ref_m[None, :] / b_ref)
-        gust = np.einsum("khz,kz->kh", m[:, :n_h, n_h : n_h + n_z], phase)
-        return np.concatenate([m[:, :n_h, :n_h], gust[:, :, None]], axis=2)
+        return zones_summed(m[:, :n_h, gf], k, table.zones.x_ref_m, b_ref_m, table.zone_columns)
 
     q = gaf(table.q, table.k)
     k_dense = np.linspace(table.k[0], 1.6 * table.k[-1], 300)
-    qf = gaf(fa.table_transfer(table, k_dense, b_ref, ss.velocity_mps), k_dense)
-    q_tab_fit = fa.table_transfer(table, table.k, b_ref, ss.velocity_mps)
-    err = gaf_element_errors(table.q[:, :n_h, : n_h + n_z], q_tab_fit[:, :n_h, : n_h + n_z], table.k,
-                             table.zones.x_ref_m, b_ref, n_h)
+    qf = gaf(fa.table_transfer(table, k_dense, b_ref_m, ss.velocity_mps), k_dense)
+    q_tab_fit = fa.table_transfer(table, table.k, b_ref_m, ss.velocity_mps)
+    err = gaf_element_errors(table.q[:, :n_h, gf], q_tab_fit[:, :n_h, gf], table.k, table.zones.x_ref_m, b_ref_m, n_h)
     scale = np.abs(q).max(axis=(0, 2))
     scale[scale == 0] = 1.0
     qn, qf = q / scale[None, :, None], qf / scale[None, :, None]

@@ -19,7 +19,7 @@ from machgust.errors import InputError, ModelError
 from machgust.gust.section import TurbulenceSpec, scenario_turbulence
 from machgust.scenario.loader import Scenario
 from machgust.timedomain.discrete import DiscreteModel
-from machgust.timedomain.statespace import DEFAULT_LAGS, GUST_FITS, StateSpaceModel
+from machgust.timedomain.statespace import DEFAULT_LAGS, StateSpaceModel, require_gust_fit
 
 BEYOND_GAF_WARN = 0.10  # warn when more of an output's time-domain variance lies beyond the GAF table
 
@@ -74,8 +74,7 @@ def build_time_model(scenario: Scenario, *, dt_s: float | None = 0.005, method: 
                          f"{NO_STRUCTURE_HINT}")
     if n_lags < 1:
         raise InputError(f"--lags: {n_lags} must be ≥ 1")
-    if gust_fit not in GUST_FITS:
-        raise InputError(f"--gust-fit: {gust_fit!r} is not one of {', '.join(GUST_FITS)}")
+    require_gust_fit(gust_fit)  # before the aerodynamics, not after
     fl, ref = scenario.flight, scenario.reference
     model = scenario_modal_model(scenario)
     setup = aero_from_scenario(scenario)
@@ -196,15 +195,10 @@ def control_fit_errors(tm: TimeModel) -> list[dict[str, Any]]:
     n_h, n_l = tab.n_modes, len(tab.load_names)
     # The hinge rows, their zones summed with their delays into one gust column (the tap line carries
     # only that sum).
-    phase = np.exp(-1j * tab.k[:, None] * tab.zones.x_ref_m[None, :] / tm.b_ref_m)
-    fitted = ss.aero.table_transfer(tab, tab.k, tm.b_ref_m, ss.velocity_mps)
+    from machgust.timedomain.statespace import zones_summed
 
-    def summed(m):
-        h = m[:, tab.hinge_rows]
-        return np.concatenate([h[:, :, :n_h], np.einsum("krz,kz->kr", h[:, :, tab.zone_columns], phase)[:, :, None],
-                               h[:, :, tab.control_columns]], axis=2)
-
-    hinge, fit_h = summed(tab.q), summed(fitted)
+    hinge, fit_h = (zones_summed(m[:, tab.hinge_rows], tab.k, tab.zones.x_ref_m, tm.b_ref_m, tab.zone_columns)
+                    for m in (tab.q, ss.aero.table_transfer(tab, tab.k, tm.b_ref_m, ss.velocity_mps)))
     row_err = np.abs(fit_h - hinge).max(axis=(0, 2)) / np.maximum(np.abs(hinge).max(axis=(0, 2)), 1e-300)
     out = []
     for c, name in enumerate(tab.controls):

@@ -180,6 +180,12 @@ low-pass (:mod:`machgust.timedomain.gust_taps`), the rational fit of the motion 
 ``zones`` — the table's zones fitted with the modes (rate-free lag terms that extrapolate beyond the table)."""
 
 
+def require_gust_fit(gust: str) -> None:
+    """Raise the one-line error of an unknown ``--gust-fit`` (not one of :data:`GUST_FITS`)."""
+    if gust not in GUST_FITS:
+        raise InputError(f"--gust-fit: {gust!r} is not one of {', '.join(GUST_FITS)}")
+
+
 def fit_aero(table: AeroTable, *, b_ref_m: float, velocity_mps: float, method: str = "roger",
              n_lags: int = DEFAULT_LAGS, gust: str = "taps") -> FittedAero:
     """Return the rational fit of ``table`` in time-domain form (see the module docstring).
@@ -188,8 +194,7 @@ def fit_aero(table: AeroTable, *, b_ref_m: float, velocity_mps: float, method: s
     the control columns at those lags, and the hinge rows as a row group of their own
     (:mod:`machgust.timedomain.controls`). ``gust``: one of :data:`GUST_FITS`; with ``taps`` the
     realisation's columns are [modes, taps, controls] and its lag states end with the low-pass states."""
-    if gust not in GUST_FITS:
-        raise InputError(f"--gust-fit: {gust!r} is not one of {', '.join(GUST_FITS)}")
+    require_gust_fit(gust)
     taps = gust == "taps"
     n_h, n_z = table.n_modes, table.zones.x_ref_m.size
     n_c, n_rows = table.n_controls, n_h + len(table.load_names)
@@ -261,21 +266,26 @@ def _with_tap_line(d0, d1, d2, c_lag, a_lag, b_lag, line, n_h: int, velocity_mps
     return cols(d0, ld0), cols(d1, zeros), cols(d2, zeros), np.hstack([c_lag, lc]), a, b
 
 
+def zones_summed(m: np.ndarray, k: np.ndarray, x_ref_m: np.ndarray, b_ref_m: float, zones: slice) -> np.ndarray:
+    """Return ``m`` (complex (n_k, n_rows, n_cols), columns as an :class:`AeroTable`'s) with its zone columns
+    ``zones`` replaced by one gust column Σ_z m_z(k) e^{−ik x_z/b} (zones with their delays, as the time model
+    applies them), in their place: (n_k, n_rows, n_cols − n_z + 1)."""
+    phase = np.exp(-1j * np.asarray(k)[:, None] * np.asarray(x_ref_m)[None, :] / b_ref_m)
+    gust = np.einsum("krz,kz->kr", m[:, :, zones], phase)
+    return np.concatenate([m[:, :, : zones.start], gust[:, :, None], m[:, :, zones.stop :]], axis=2)
+
+
 def gaf_element_errors(q: np.ndarray, q_fit: np.ndarray, k: np.ndarray, x_ref_m: np.ndarray, b_ref_m: float,
                        n_h: int) -> np.ndarray:
     """Return the fit error of each element of the aircraft's GAF matrix [Q_hj | Q_hg], float (n_h, n_h + 1).
 
     ``q``, ``q_fit``: complex (n_k, n_h, n_h + n_z), the generalized-force rows of an
     :class:`AeroTable` and their fit. Mode columns as they are; the gust column Q_hg(k) =
-    Σ_z Q_hz(k) e^{−ik x_z/b} (zones with their delays, as the time model applies them) on both
-    sides. Each error is max_k |fit − Q| / max_k |Q| of that element.
+    Σ_z Q_hz(k) e^{−ik x_z/b} (:func:`zones_summed`) on both sides. Each error is
+    max_k |fit − Q| / max_k |Q| of that element.
     """
-    phase = np.exp(-1j * np.asarray(k)[:, None] * np.asarray(x_ref_m)[None, :] / b_ref_m)
-
-    def gaf(m):
-        return np.concatenate([m[:, :, :n_h], np.einsum("khz,kz->kh", m[:, :, n_h:], phase)[:, :, None]], axis=2)
-
-    exact, fitted = gaf(q), gaf(q_fit)
+    zones = slice(n_h, q.shape[2])
+    exact, fitted = (zones_summed(m, k, x_ref_m, b_ref_m, zones) for m in (q, q_fit))
     scale = np.abs(exact).max(axis=0)
     return np.abs(fitted - exact).max(axis=0) / np.where(scale > 0, scale, 1.0)
 
