@@ -83,8 +83,6 @@ def _load() -> ctypes.CDLL | None:
         lib.mg_step.argtypes = [lng, lng, lng, lng, lng, dp, dp, dp, dp, lp, dp, ctypes.c_double, dp, dp, dp, dp,
                                 dp, dp]
         lib.mg_step.restype = None
-        lib.mg_modal_y.argtypes = [lng, lng, lng, lng, lng, *([dp] * 10)]
-        lib.mg_modal_y.restype = None
         lib.mg_modal_states.argtypes = [lng, lng, lng, *([dp] * 6)]
         lib.mg_modal_states.restype = None
         _lib = lib

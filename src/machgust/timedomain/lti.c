@@ -68,53 +68,10 @@ void mg_step(long nx, long nz, long no, long ny, long nh, const double *at, cons
     lti_step(nx, nz + no, ny, at, bt, ct, dtr, u, y, x, work);
 }
 
-/* sum_j a[j] * b[j] in a fixed order: four interleaved partial sums (lanes j mod 4), added at the end. */
-static inline double dot4(long n, const double *restrict a, const double *restrict b)
-{
-    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
-    long j = 0;
-    for (; j + 4 <= n; j += 4) {
-        s0 += a[j] * b[j];
-        s1 += a[j + 1] * b[j + 1];
-        s2 += a[j + 2] * b[j + 2];
-        s3 += a[j + 3] * b[j + 3];
-    }
-    for (; j < n; ++j) s0 += a[j] * b[j];
-    return (s0 + s1) + (s2 + s3);
-}
-
-/* The whole simulation in modal (eigenvector) coordinates, for long turbulence records. The state
- * s = [r (nr real modes), Re z, Im z (np, one of each complex-conjugate pair)] evolves as
- *   r_j <- lr_j r_j + (B u)_j,   z_j <- lp_j z_j + (B u)_{nr+j} + i (B u)_{nr+np+j},
- * and y = C s + D u with y taken before the update, as in mg_lti_y. bt (nu * ns) is B transposed
- * (columns contiguous), c (ny * ns) and d (ny * nu) row-major; s is updated in place; work holds ns
- * doubles. */
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-__attribute__((target_clones("avx2", "default")))
-#endif
-void mg_modal_y(long n, long nr, long np, long nu, long ny, const double *lr, const double *lpr,
-                const double *lpi, const double *bt, const double *c, const double *d, const double *u,
-                double *y, double *s, double *work)
-{
-    const long ns = nr + 2 * np;
-    double *zr = s + nr, *zi = s + nr + np;
-    for (long k = 0; k < n; ++k) {
-        const double *uk = u + k * nu;
-        double *yk = y + k * ny;
-        for (long i = 0; i < ny; ++i) yk[i] = dot4(ns, c + i * ns, s) + dot4(nu, d + i * nu, uk);
-        for (long j = 0; j < ns; ++j) work[j] = 0.0;
-        acc_mv(ns, nu, bt, uk, work);
-        for (long j = 0; j < nr; ++j) s[j] = lr[j] * s[j] + work[j];
-        for (long j = 0; j < np; ++j) {
-            const double a = zr[j], b = zi[j];
-            zr[j] = (lpr[j] * a - lpi[j] * b) + work[nr + j];
-            zi[j] = (lpr[j] * b + lpi[j] * a) + work[nr + np + j];
-        }
-    }
-}
-
-/* The modal recursion alone, its inputs already multiplied (bu = U B^T, n * ns, row-major, by BLAS):
- * sout[k] = s before step k's update, then s <- Lambda s + bu[k] (as in mg_modal_y). s is updated in place. */
+/* The recursion in modal (eigenvector) coordinates, for long turbulence records, its inputs already
+ * multiplied (bu = U B^T, n * ns, row-major, by BLAS). The state s = [r (nr real modes), Re z, Im z (np, one of
+ * each complex-conjugate pair)] evolves as r_j <- lr_j r_j + bu_j, z_j <- lp_j z_j + bu_{nr+j} + i bu_{nr+np+j};
+ * sout[k] = s before step k's update (the outputs C s + D u are taken there, by BLAS). s is updated in place. */
 void mg_modal_states(long n, long nr, long np, const double *lr, const double *lpr, const double *lpi,
                      const double *bu, double *sout, double *s)
 {
