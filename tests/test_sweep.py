@@ -7,6 +7,7 @@ import json
 import os
 import shutil
 import signal
+import subprocess
 import sys
 import threading
 import tomllib
@@ -155,8 +156,9 @@ def test_local_cluster_workers_are_warm_unprofiled_and_keep_freed_memory(tmp_pat
     pytest.importorskip("distributed")
     from dataclasses import replace
 
-    spec = load_sweep(_write(tmp_path, f'base = "{SEED.as_posix()}"\nrun = "psd"\n[[cases]]\n'
-                                       '"aero.chordwise_boxes" = 30\n"flight.mach" = 2.4\n'))
+    sweep = _write(tmp_path, f'base = "{SEED.as_posix()}"\nrun = "psd"\n[[cases]]\n'
+                             '"aero.chordwise_boxes" = 30\n"flight.mach" = 2.4\n')
+    spec = load_sweep(sweep)
     inherited_trim = os.environ.get("MALLOC_TRIM_THRESHOLD_")
     cluster, client = start_local_cluster(2)
     with cluster, client:
@@ -167,7 +169,18 @@ def test_local_cluster_workers_are_warm_unprofiled_and_keep_freed_memory(tmp_pat
                          "warm": True}
         if inherited_trim is None and sys.platform.startswith("linux"):
             faults = client.submit(_repeated_case_faults, replace(spec, cases=()), spec.cases[0], pure=False).result()
-            assert faults < 1000, faults  # ~15,000 with the trim threshold set
+    if inherited_trim is None and sys.platform.startswith("linux"):
+        # The same case in a process with the nanny's threshold, on this machine: a page fault per large array
+        # per run (~47,000), where an untrimmed worker faults 4-2000 times depending on where its arena's top
+        # lies. A fifth of the trimmed count separates the two on any page size and allocator build.
+        code = ("import sys; sys.path[:0] = sys.argv[1:2]; from dataclasses import replace; "
+                "from test_sweep import _repeated_case_faults, load_sweep; s = load_sweep(sys.argv[2]); "
+                "print(_repeated_case_faults(replace(s, cases=()), s.cases[0]))")
+        env = dict(os.environ, MALLOC_TRIM_THRESHOLD_="65536")
+        out = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), str(sweep)], env=env,
+                             capture_output=True, text=True, check=True).stdout
+        trimmed = int(out.split()[-1])
+        assert faults < trimmed / 5, (faults, trimmed)
 
 
 def test_single_blas_thread_pins_every_openblas_and_restores_it():
