@@ -451,6 +451,7 @@ def test_modal_batch_path_matches_extended_precision(which, threads, request):
     from threadpoolctl import threadpool_limits
 
     from machgust.timedomain.discrete import modal_form, simulate_modal
+    from machgust.timedomain.gust_batch import MIN_RECORD_IMPULSES, gust_plan, simulate_gust_record
 
     tm = request.getfixturevalue(f"{which}_time_model")
     dm = tm.discrete
@@ -469,16 +470,24 @@ def test_modal_batch_path_matches_extended_precision(which, threads, request):
         ref[k] = c @ x + du[k]
         x = a @ x + bu[k]
     dm.meta.pop("_modal_form", None)
+    dm.meta.pop("_gust_plan", None)
     with threadpool_limits(threads):
         form = modal_form(dm)
         assert form is not None and form.condition < 1e5
-        y, x_end = simulate_modal(dm, u, x0)
+        y_modal, x_modal = simulate_modal(dm, u, x0)
+        # the path of turbulence records, its impulse responses short enough for the FFT on 20k steps
+        plan = gust_plan(dm, max_lags=4096)
+        assert plan is not None and MIN_RECORD_IMPULSES * plan.lags <= n
+        y_fft, x_fft = simulate_gust_record(dm, w[5000:], x0, w[5000 - dm.history : 5000], max_lags=4096)
     dm.meta.pop("_modal_form", None)
+    dm.meta.pop("_gust_plan", None)
     peak = np.abs(ref).max(axis=0)
-    assert np.all(np.abs(y[:, peak == 0]) == 0)  # the control deflections, the commands held at 0
-    err = np.abs(y - ref).max(axis=0)[peak > 0] / peak[peak > 0]
-    assert err.max() < 1e-8, dict(zip(np.array(dm.output_names)[peak > 0], err, strict=True))
-    assert np.max(np.abs(x_end - x.astype(float))) < 1e-8 * np.abs(x.astype(float)).max()
+    assert np.all(y_modal[:, peak == 0] == 0)  # the control deflections, the commands held at 0
+    for y, x_end in ((y_modal, x_modal), (y_fft, x_fft)):
+        assert np.all(np.abs(y[:, peak == 0]) < 1e-14 * peak.max())
+        err = np.abs(y - ref).max(axis=0)[peak > 0] / peak[peak > 0]
+        assert err.max() < 1e-8, dict(zip(np.array(dm.output_names)[peak > 0], err, strict=True))
+        assert np.max(np.abs(x_end - x.astype(float))) < 1e-8 * np.abs(x.astype(float)).max()
 
 
 def test_modal_form_falls_back_on_a_defective_matrix_and_follows_the_model():

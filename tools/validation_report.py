@@ -377,7 +377,8 @@ def section_bench(quick: bool) -> list[str]:
     if "timedomain" in r:
         td = r["timedomain"]
         rows.append((f"batch turbulence record, {td['states']} states, {td['steps']:,} steps at {td['dt_s']} s "
-                     f"({td['batch_path']} path; dense recursion {td['batch_dense_s']:.3f} s)",
+                     f"({td['batch_path']} path, set-up {td['batch_setup_s']:.2f} s once per model; modal recursion "
+                     f"{td['batch_modal_s']:.3f} s, dense recursion {td['batch_dense_s']:.3f} s)",
                      f"{td['batch_s']:.3f} s", "–"))
         rows.append(("the same steps through `control.forced_response`",
                      f"{td['forced_response_s']:.2f} s: batch × {td['speedup_vs_forced_response']:.1f}", "–"))
@@ -386,6 +387,15 @@ def section_bench(quick: bool) -> list[str]:
         step = f"{td['step_us']:.1f} µs" + ("" if td.get("compiled_step_us") is None else
                                            f" / {td['compiled_step_us']:.1f} µs")
         rows.append(("one `Stepper.step()` (Python) / the compiled step", step, "–"))
+    if "gla" in r:
+        gl = r["gla"]
+        rows.append(("gust-load-alleviation design (`machgust gla`)", f"{gl['design_s']:.2f} s",
+                     f"≤ {gl['goal_design_s']:g} s"))
+        rows.append((f"closed-loop turbulence record, {gl['states']} states, {gl['steps']:,} steps at {gl['dt_s']:g} s "
+                     f"({gl['batch_path']} path; modal recursion {gl['batch_modal_s']:.3f} s), against "
+                     "`control.forced_response` on the same loop", f"{gl['batch_s']:.3f} s vs "
+                     f"{gl['forced_response_s']:.2f} s: × {gl['speedup_vs_forced_response']:.1f}",
+                     f"≥ {gl['goal_speedup']:g}×"))
     if "cosim" in r:
         cs = r["cosim"]
         rows.append((f"JSBSim co-simulation ({cs['aircraft']} aircraft, dt {cs['dt_s']:g} s) against JSBSim alone",

@@ -126,21 +126,33 @@ def bench_gaf(scenario, model, n_k: int = 40, repeats: int = 1) -> dict[str, Any
             "gaf_s": t_full, "machbox_s": t_mb, "overhead": t_full / t_mb - 1.0, "goal_overhead": 0.2}
 
 
-def batch_and_peer_seconds(dm, u: np.ndarray, repeats: int, n_peer: int = 100_000) -> tuple[float, float]:
-    """Return (seconds of the batch simulation of ``dm`` on the inputs ``u`` (n, n_u) from rest, median of
-    ``repeats``; ``control.forced_response`` on the same discrete system, timed on ``n_peer`` steps and
-    scaled to n): the time-domain runs' path against the peer."""
+def batch_and_peer_seconds(dm, w: np.ndarray, repeats: int, n_peer: int = 100_000) -> dict[str, Any]:
+    """Return the seconds of the batch simulation of ``dm`` on the gust record ``w`` (n,) from rest (the
+    path of turbulence runs, :func:`~machgust.timedomain.gust_batch.simulate_gust_record`, median of
+    ``repeats``: ``batch_s``; its per-model set-up, the eigendecomposition and the impulse responses,
+    once: ``batch_setup_s``; ``batch_path``), of the modal recursion on the model's inputs
+    (``batch_modal_s``), and of ``control.forced_response`` on the same discrete system and inputs
+    (``forced_response_s``, timed on ``n_peer`` steps and scaled to n; the zone inputs are built
+    outside every timing)."""
     import control
 
     from machgust.timedomain.discrete import modal_form, simulate_modal
+    from machgust.timedomain.gust_batch import MIN_RECORD_IMPULSES, gust_plan, simulate_gust_record
 
-    n = u.shape[0]
-    modal_form(dm)  # once per model, as in a run (an eigendecomposition, ~10 ms)
-    t_batch = median_seconds(lambda: simulate_modal(dm, u, np.zeros(dm.n_states)), repeats)
+    n = w.size
+    u = dm.with_other(dm.zone_inputs(w))  # the zone taps, then any other inputs held at 0
+    t0 = time.perf_counter()
+    form, plan = modal_form(dm), gust_plan(dm)  # once per model, as in a run
+    t_setup = time.perf_counter() - t0
+    t_batch = median_seconds(lambda: simulate_gust_record(dm, w, np.zeros(dm.n_states)), repeats)
+    t_modal = median_seconds(lambda: simulate_modal(dm, u, np.zeros(dm.n_states)), repeats)
     sys = control.ss(dm.a, dm.b, dm.c, dm.d, dm.dt_s)
     m = min(n_peer, n)
     t_peer = median_seconds(lambda: control.forced_response(sys, U=u[:m].T), 1) * n / m
-    return t_batch, t_peer
+    path = ("fft+modal" if plan is not None and n >= MIN_RECORD_IMPULSES * plan.lags
+            else "modal" if form is not None else "dense")
+    return {"batch_s": t_batch, "batch_setup_s": t_setup, "batch_path": path, "batch_modal_s": t_modal,
+            "forced_response_s": t_peer, "speedup_vs_forced_response": t_peer / t_batch}
 
 
 def bench_gla(scenario, hours: float = 1.0, repeats: int = 3, report=None) -> dict[str, Any]:
@@ -155,18 +167,16 @@ def bench_gla(scenario, hours: float = 1.0, repeats: int = 3, report=None) -> di
     ctl = report.controller
     dm = closed_loop_discrete(report.model.discrete, ctl)
     n = int(hours * 3600 / ctl.dt_s)
-    zones = dm.zone_inputs(np.random.default_rng(0).standard_normal(n))
-    t_batch, t_peer = batch_and_peer_seconds(dm, zones, repeats)
+    times = batch_and_peer_seconds(dm, np.random.default_rng(0).standard_normal(n), repeats)
     return {"design_s": report.design.design_s, "goal_design_s": 5.0, "controller_order": ctl.order,
-            "states": dm.n_states, "dt_s": ctl.dt_s, "steps": n, "batch_s": t_batch, "forced_response_s": t_peer,
-            "speedup_vs_forced_response": t_peer / t_batch, "goal_speedup": 20.0}
+            "states": dm.n_states, "dt_s": ctl.dt_s, "steps": n, **times, "goal_speedup": 20.0}
 
 
 def bench_timedomain(scenario, dt_s: float = 0.005, hours: float = 1.0, repeats: int = 3) -> dict[str, Any]:
-    """Return time-domain speeds: batch simulation of ``hours`` at 1/dt (the SST model; the modal path
-    of turbulence runs, :func:`~machgust.discrete.simulate_modal`, and the dense recursion), the same
-    discrete model through ``control.forced_response`` (the peer, on 100,000 steps, scaled), the
-    turbulence generation for the same record, and the cost of one ``Stepper.step``."""
+    """Return time-domain speeds: batch simulation of ``hours`` at 1/dt (the SST model; the path of
+    turbulence runs and the modal recursion, see :func:`batch_and_peer_seconds`, and the dense
+    recursion), the same discrete model through ``control.forced_response`` (the peer, on 100,000 steps,
+    scaled), the turbulence generation for the same record, and the cost of one ``Stepper.step``."""
 
     from machgust.gust.turbulence import generate_turbulence, turbulence_filter
     from machgust.timedomain.discrete import Stepper, modal_form, simulate_lti
@@ -177,8 +187,8 @@ def bench_timedomain(scenario, dt_s: float = 0.005, hours: float = 1.0, repeats:
     n = int(hours * 3600 / dt_s)
     rng = np.random.default_rng(0)
     w = rng.standard_normal(n)
+    times = batch_and_peer_seconds(dm, w, repeats)
     zones = dm.with_other(dm.zone_inputs(w))  # every input: the zone taps, then any commands held at 0
-    t_batch, t_peer = batch_and_peer_seconds(dm, zones, repeats)
     t_dense = median_seconds(lambda: simulate_lti(dm.a, dm.b, dm.c, dm.d, zones, np.zeros(dm.n_states)), repeats)
     filt = turbulence_filter("von_karman", 1.0, 762.0, scenario.flight.velocity_mps)
     t_turb = median_seconds(lambda: generate_turbulence(filt, dt_s, n, np.random.default_rng(1)), repeats)
@@ -203,10 +213,8 @@ def bench_timedomain(scenario, dt_s: float = 0.005, hours: float = 1.0, repeats:
 
         t_cstep = median_seconds(csteps, 1) / n_step
     form = modal_form(dm)
-    return {"states": dm.n_states, "zones": dm.n_zones, "dt_s": dt_s, "steps": n, "batch_s": t_batch,
-            "batch_path": "modal" if form is not None else "dense", "batch_dense_s": t_dense,
+    return {"states": dm.n_states, "zones": dm.n_zones, "dt_s": dt_s, "steps": n, **times, "batch_dense_s": t_dense,
             "modal_condition": None if form is None else form.condition,
-            "forced_response_s": t_peer, "speedup_vs_forced_response": t_peer / t_batch,
             "turbulence_s": t_turb, "step_us": 1e6 * t_step,
             "compiled_step_us": None if t_cstep is None else 1e6 * t_cstep}
 

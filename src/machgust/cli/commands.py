@@ -116,16 +116,18 @@ def human_bench(r: dict[str, Any]) -> str:
     td = r.get("timedomain")
     if td:
         lines.append(f"time domain ({td['states']} states, {td['zones']} gust zones, dt {td['dt_s']} s, "
-                     f"{td['steps']:,} steps): batch {td['batch_s']:.3f} s ({td['batch_path']}; dense recursion "
-                     f"{td['batch_dense_s']:.3f} s), control.forced_response "
-                     f"{td['forced_response_s']:.2f} s (× {td['speedup_vs_forced_response']:.1f}), turbulence "
-                     f"{td['turbulence_s']:.3f} s, one step() {td['step_us']:.1f} µs"
+                     f"{td['steps']:,} steps): batch {td['batch_s']:.3f} s ({td['batch_path']}; modal recursion "
+                     f"{td['batch_modal_s']:.3f} s, dense recursion {td['batch_dense_s']:.3f} s), "
+                     f"control.forced_response {td['forced_response_s']:.2f} s "
+                     f"(× {td['speedup_vs_forced_response']:.1f}), turbulence {td['turbulence_s']:.3f} s, "
+                     f"one step() {td['step_us']:.1f} µs"
                      + ("" if td.get("compiled_step_us") is None else f" (compiled {td['compiled_step_us']:.1f} µs)"))
     gl = r.get("gla")
     if gl:
         lines.append(f"gust-load alleviation: design {gl['design_s']:.2f} s (goal ≤ {gl['goal_design_s']:g} s); closed "
                      f"loop ({gl['states']} states, law of order {gl['controller_order']}, dt {gl['dt_s']:g} s, "
-                     f"{gl['steps']:,} steps): batch {gl['batch_s']:.3f} s, control.forced_response "
+                     f"{gl['steps']:,} steps): batch {gl['batch_s']:.3f} s ({gl['batch_path']}; modal recursion "
+                     f"{gl['batch_modal_s']:.3f} s), control.forced_response "
                      f"{gl['forced_response_s']:.2f} s (× {gl['speedup_vs_forced_response']:.1f}, goal ≥ "
                      f"{gl['goal_speedup']:g})")
     cs = r.get("cosim")

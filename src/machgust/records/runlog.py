@@ -54,7 +54,7 @@ whose data-section CRC is 0 ("not available"), and logs written with the ``mcap`
 
 Replay (:func:`replay`) rebuilds the model from the logged scenario text and dt, compares its digest
 with the logged one, and repeats the original arithmetic on the logged inputs: a turbulence run is
-``simulate_modal(model, zone_inputs(w, w_history), x0)`` exactly as
+``simulate_gust_record(model, w, x0, w_history, other)`` exactly as
 :func:`machgust.timedomain.timeseries.simulate_turbulence` computes it; a gust run is ``Stepper(model).run(w)``
 per segment (from rest; the first segment after ``Stepper.reset(x0, w_history)`` if those are nonzero).
 """
@@ -95,7 +95,8 @@ from machgust.records.mcap_writer import (
     read_string_map,
     scan,
 )
-from machgust.timedomain.discrete import DiscreteModel, Stepper, simulate_modal
+from machgust.timedomain.discrete import DiscreteModel, Stepper
+from machgust.timedomain.gust_batch import simulate_gust_record
 from machgust.timedomain.timeseries import Record
 
 log = logging.getLogger(__name__)
@@ -425,9 +426,7 @@ def rerun(log: RunLog, model: DiscreteModel) -> np.ndarray:
     other_names = list(model.input_names[1:])
     other = np.column_stack([log.inputs[nm] for nm in other_names]) if other_names else None
     if log.kind == "turbulence":
-        zones = model.zone_inputs(w, log.array("w_history"))
-        u = zones if other is None else np.concatenate([zones, other], axis=1)
-        return simulate_modal(model, u, log.array("x0"))[0]
+        return simulate_gust_record(model, w, log.array("x0"), log.array("w_history"), other)[0]
     starts = [s for s in json.loads(log.metadata["segment_starts"]) if s < n] + [n]
     parts = []
     for k, (a, b) in enumerate(zip(starts[:-1], starts[1:], strict=True)):

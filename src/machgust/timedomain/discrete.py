@@ -284,9 +284,10 @@ def modal_form(model: DiscreteModel) -> ModalForm | None:
 
 def simulate_modal(model: DiscreteModel, u: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return (y (n, n_y), x[n]) like :func:`simulate_lti` on the model's matrices, computed in its modal
-    coordinates (:func:`modal_form`): about four times fewer operations per step, the path of long
-    turbulence records. Differs from the dense recursion by rounding only (~cond(V)·ε); falls back to
-    :func:`simulate_lti` when the modal form or the compiled loop is unavailable. Deterministic."""
+    coordinates (:func:`modal_form`): about four times fewer operations per step; long turbulence records
+    take :func:`machgust.timedomain.gust_batch.simulate_gust_record`, which uses it for short ones.
+    Differs from the dense recursion by rounding only (~cond(V)·ε); falls back to :func:`simulate_lti`
+    when the modal form or the compiled loop is unavailable. Deterministic."""
     from machgust.timedomain._native import modal_outputs
 
     form = modal_form(model)

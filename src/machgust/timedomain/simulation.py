@@ -167,7 +167,7 @@ def simulate_turbulence_record(tm: TimeModel, scenario: Scenario, *, duration_s:
     scenario's PSD analysis if already computed (else computed here) for the frequency-domain check.
     """
     from machgust.gust.turbulence import discretize_filter, synthesize_turbulence, turbulence_filter
-    from machgust.timedomain.discrete import simulate_modal
+    from machgust.timedomain.gust_batch import simulate_gust_record
     from machgust.timedomain.timeseries import (
         joint_system,
         simulate_turbulence,
@@ -192,11 +192,10 @@ def simulate_turbulence_record(tm: TimeModel, scenario: Scenario, *, duration_s:
         # Exact spectrum, random phases; the model starts at rest 60 s before the record.
         lead = int(round(60.0 / dm.dt_s))
         w_all = synthesize_turbulence(turb.spectrum, turb.sigma_w_mps, turb.scale_m, u_inf, dm.dt_s, lead + n, rng)
-        z_all = dm.zone_inputs(w_all)
-        _, x_lead = simulate_modal(dm, dm.with_other(z_all[:lead]), np.zeros(dm.n_states))
+        _, x_lead = simulate_gust_record(dm, w_all[:lead], np.zeros(dm.n_states))
         hist = w_all[lead - dm.history : lead].copy()
         w = w_all[lead:]
-        y, _ = simulate_modal(dm, dm.with_other(dm.zone_inputs(w, hist)), x_lead)
+        y, _ = simulate_gust_record(dm, w, x_lead, hist)
         rec = Record(np.arange(n) * dm.dt_s, w, y)
         x0 = x_lead
         rms_p, band, beyond = exact_spectrum_rms(tm)

@@ -17,7 +17,8 @@ from scipy.linalg import solve_discrete_lyapunov
 
 from machgust.errors import InputError
 from machgust.gust.turbulence import DiscreteFilter
-from machgust.timedomain.discrete import DiscreteModel, simulate_lti, simulate_modal
+from machgust.timedomain.discrete import DiscreteModel, simulate_lti
+from machgust.timedomain.gust_batch import simulate_gust_record
 
 
 @dataclass(frozen=True)
@@ -114,8 +115,7 @@ def simulate_turbulence(model: DiscreteModel, filt: DiscreteFilter, js: JointSys
     w, _ = simulate_lti(filt.a_d, filt.l_d, c_f, np.zeros((1, e.shape[1])), e, z0[:n_f])
     w = w[:, 0]
     history = z0[n_f : n_f + n_h][::-1]  # oldest first
-    zones = model.zone_inputs(w, history)
-    y, _ = simulate_modal(model, model.with_other(zones), z0[n_f + n_h :])
+    y, _ = simulate_gust_record(model, w, z0[n_f + n_h :], history)
     return Record(np.arange(n_samples) * model.dt_s, w, y)
 
 
