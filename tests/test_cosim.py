@@ -102,10 +102,12 @@ def test_round_earth_trim_pitches_with_the_horizon(sst_scenario):
 
 
 def _linear_peaks(scenario, w, dt):
+    from machgust.timedomain._blas import single_blas_thread
     from machgust.timedomain.discrete import Stepper
     from machgust.timedomain.model import build_time_model
 
-    dm = build_time_model(scenario, dt_s=dt).discrete
+    with single_blas_thread():  # as cosim() builds it, so that this process builds it once
+        dm = build_time_model(scenario, dt_s=dt).discrete
     return dm, Stepper(dm).run(w)
 
 

@@ -86,7 +86,7 @@ def test_fit_error_message_never_suggests_the_method_used(monkeypatch, seed_scen
 
     monkeypatch.setattr(statespace.StateSpaceModel, "is_stable", lambda self: False)
     with pytest.raises(ModelError) as exc:
-        build_time_model(seed_scenario, method="minimum-state")
+        build_time_model(seed_scenario, method="minimum-state", reuse=False)
     msg = str(exc.value)
     assert "--method minimum-state" not in msg and "--method roger" in msg, msg
 

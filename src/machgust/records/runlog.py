@@ -474,7 +474,7 @@ def replay(path: str | os.PathLike[str], model: DiscreteModel | None = None) -> 
         try:
             sc = parse_scenario(md["scenario_text"], name=md["scenario_name"],
                                 source=md.get("scenario_source") or f"{path}:scenario_text")
-            model = build_time_model(sc, dt_s=lg.dt_s, **opts).discrete
+            model = build_time_model(sc, dt_s=lg.dt_s, reuse=False, **opts).discrete
         except MachgustError as exc:
             result["problem"] = f"model no longer builds from the logged scenario: {exc}"
             return result

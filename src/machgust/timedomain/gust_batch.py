@@ -39,6 +39,8 @@ from machgust.timedomain.discrete import DiscreteModel, ModalForm, modal_form, s
 IMPULSE_TOL = 1e-16
 #: The longest impulse response the FFT path convolves with [steps].
 MAX_IMPULSE_LAGS = 8192
+#: The longest FFT the path takes beyond twice the impulse length (its spectra are kept per model).
+MAX_FFT = 65536
 #: The fixed cost of a segment of the overlap-save loop (its Python and call overhead) in the operation
 #: count of :func:`_split` (~0.1 ms).
 SEGMENT_COST = 2e5
@@ -117,7 +119,8 @@ def _split(form: ModalForm, zl: int, n_y: int, max_lags: int) -> tuple[np.ndarra
         real, pair = lr <= cap, lp <= cap
         n_slow = int((~real).sum() + 2 * (~pair).sum())
         lags = int(cap) + zl
-        for nfft in (1 << int(np.ceil(np.log2(2 * lags))) + i for i in range(5)):
+        smallest = 1 << int(np.ceil(np.log2(2 * lags)))
+        for nfft in (smallest << i for i in range(5) if i == 0 or smallest << i <= MAX_FFT):
             seg = nfft - lags + 1
             cost = ((1 + n_y + n_slow) * 5.0 * np.log2(nfft) * nfft + SEGMENT_COST) / seg + n_slow * (2 * n_y + 4)
             if best is None or cost < best[0]:

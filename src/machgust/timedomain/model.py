@@ -7,8 +7,13 @@ Roger's form (or minimum-state) so that the equations of motion become a linear 
 
 from __future__ import annotations
 
+import hashlib
+import logging
 import math
+import pickle
+import threading
 import time
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any
 
@@ -55,13 +60,66 @@ class TimeModel:
     b_ref_m: float = 1.0
 
 
+#: Time models built in this process, by the content of the scenario and the options (the last few):
+#: the commands of one script or session on the same scenario build it once.
+MEMO_SIZE = 4
+_memo: OrderedDict[str, tuple[TimeModel, list[logging.LogRecord]]] = OrderedDict()
+_memo_lock = threading.Lock()
+
+
+class _Capture(logging.Handler):
+    def __init__(self) -> None:
+        super().__init__(logging.DEBUG)
+        self.records: list[logging.LogRecord] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.records.append(record)
+
+
 def build_time_model(scenario: Scenario, *, dt_s: float | None = 0.005, method: str = "roger",
                      n_lags: int = DEFAULT_LAGS, n_zones: int | None = None,
-                     zone_split: str = "entering", gust_fit: str = "taps") -> TimeModel:
+                     zone_split: str = "entering", gust_fit: str = "taps", reuse: bool = True) -> TimeModel:
     """Return the continuous and discrete aeroelastic models of ``scenario`` (needs [structure]).
 
     ``dt_s`` None: the step is chosen from the scenario's band (:func:`machgust.timedomain.timestep.choose_dt`).
-    ``gust_fit``: how the gust columns are carried (:data:`~machgust.timedomain.statespace.GUST_FITS`)."""
+    ``gust_fit``: how the gust columns are carried (:data:`~machgust.timedomain.statespace.GUST_FITS`).
+    ``reuse``: return the model this process last built from an equal scenario with the same options and
+    the same BLAS thread counts (the build is deterministic for those; its warnings are logged again),
+    else build it afresh."""
+    from machgust.timedomain._blas import _openblas_handles
+
+    opts = (dt_s, method, n_lags, n_zones, zone_split, gust_fit)
+    try:
+        threads = tuple(int(get()) for _, get in _openblas_handles())  # the build's last bits depend on them
+        key = hashlib.sha256(pickle.dumps((scenario, opts, threads), protocol=5)).hexdigest() if reuse else None
+    except (pickle.PicklingError, TypeError, AttributeError):
+        key = None
+    if key is not None:
+        with _memo_lock:
+            hit = _memo.get(key)
+            if hit is not None:
+                _memo.move_to_end(key)
+        if hit is not None:
+            for record in hit[1]:
+                logging.getLogger(record.name).handle(record)
+            return hit[0]
+    capture = _Capture()
+    root = logging.getLogger("machgust")
+    root.addHandler(capture)
+    try:
+        tm = _build_time_model(scenario, *opts)
+    finally:
+        root.removeHandler(capture)
+    if key is not None:
+        with _memo_lock:
+            _memo[key] = (tm, capture.records)
+            while len(_memo) > MEMO_SIZE:
+                _memo.popitem(last=False)
+    return tm
+
+
+def _build_time_model(scenario: Scenario, dt_s: float | None, method: str, n_lags: int, n_zones: int | None,
+                      zone_split: str, gust_fit: str) -> TimeModel:
     from machgust.aero.coefficients import aero_from_scenario
     from machgust.aero.gaf import default_k, warn_box_band
     from machgust.aero.table import GustZones, aero_table, default_zone_count

@@ -49,6 +49,53 @@ DEFAULT_LAGS = 8
 LAG_OPTIONS = rfa.FitOptions(min_lag_ratio=1.3)
 
 
+#: :func:`transfer_matrix` takes the eigen route when it reproduces the direct solve at a few of the
+#: frequencies within this, relative to each output's largest response there.
+EIGEN_FRF_CHECK = 1e-9
+
+
+def _direct_transfer(a, b, c, d, omega, weights):
+    eye = np.eye(a.shape[0])
+    out = np.empty((omega.size, c.shape[0], b.shape[1] if weights is None else 1), complex)
+    for i, w in enumerate(omega):
+        h = c @ np.linalg.solve(1j * w * eye - a, b) + d
+        out[i] = h if weights is None else (h @ weights[i])[:, None]
+    return out
+
+
+def transfer_matrix(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray, omega: np.ndarray,
+                    weights: np.ndarray | None = None) -> np.ndarray:
+    """Return C (iωI − A)⁻¹ B + D, complex (n_ω, n_y, n_u), or with ``weights`` (n_ω, n_u) its product
+    with them per frequency (n_ω, n_y, 1): the zone delays of a gust.
+
+    On long grids through the eigen-decomposition of the balanced A, (CV) diag(1/(iω − λ)) (V⁻¹B), a
+    few operations per frequency instead of a solve; used only when it reproduces the direct solve at
+    four of the frequencies within :data:`EIGEN_FRF_CHECK` of each output's largest response there,
+    else (and on short grids) the direct solve at every frequency."""
+    from scipy.linalg import matrix_balance
+
+    omega = np.asarray(omega, float)
+    if omega.size <= 16 or b.shape[1] == 0:
+        return _direct_transfer(a, b, c, d, omega, weights)
+    a_bal, (scale, _) = matrix_balance(a, permute=False, separate=True)
+    lam, v = np.linalg.eig(a_bal)
+    cv = (c * scale[None, :]) @ v
+    wb = np.linalg.solve(v, b / scale[:, None])
+    resolvent = 1.0 / (1j * omega[:, None] - lam[None, :])  # (n_ω, n_x)
+    if weights is None:
+        fast = np.einsum("yx,wx,xu->wyu", cv, resolvent, wb) + d[None]
+    else:
+        drive = (weights @ wb.T) * resolvent  # (n_ω, n_x)
+        fast = (drive @ cv.T + weights @ d.T)[:, :, None]
+    pick = np.unique(np.linspace(0, omega.size - 1, 4).astype(int))
+    ref = _direct_transfer(a, b, c, d, omega[pick], None if weights is None else weights[pick])
+    scale_y = np.abs(ref).max(axis=(0, 2))
+    err = np.abs(fast[pick] - ref).max(axis=(0, 2))
+    if np.all(np.isfinite(fast)) and np.all(err <= EIGEN_FRF_CHECK * scale_y):
+        return fast
+    return _direct_transfer(a, b, c, d, omega, weights)
+
+
 @dataclass(frozen=True)
 class StateSpaceModel:
     """Continuous aeroelastic model x' = A x + B u, y = C x + D u; u = zone gusts w_z [m/s].
@@ -81,25 +128,18 @@ class StateSpaceModel:
         return tuple((f"delta_{n}_cmd_rad", "rad") for n in self.controls)
 
     def frequency_response(self, omega: np.ndarray) -> np.ndarray:
-        """Return outputs per unit gust at x = 0, complex (n_ω, n_y), delays included."""
+        """Return outputs per unit gust at x = 0, complex (n_ω, n_y), delays included (see
+        :func:`transfer_matrix`)."""
         omega = np.asarray(omega, float)
-        eye = np.eye(self.a.shape[0])
-        out = np.empty((omega.size, self.c.shape[0]), complex)
-        delay = np.exp(-1j * omega[:, None] * self.zone_delays_s[None, :])
         n_z = self.n_zones
-        b, d = (self.b, self.d) if self.b.shape[1] == n_z else (self.b[:, :n_z], self.d[:, :n_z])
-        for i, w in enumerate(omega):
-            h = self.c @ np.linalg.solve(1j * w * eye - self.a, b) + d
-            out[i] = h @ delay[i]
-        return out
+        delay = np.exp(-1j * omega[:, None] * self.zone_delays_s[None, :])  # (n_ω, n_z)
+        return transfer_matrix(self.a, self.b[:, :n_z], self.c, self.d[:, :n_z], omega, delay)[:, :, 0]
 
     def input_response(self, omega: np.ndarray) -> np.ndarray:
         """Return outputs per unit of each input after the zones (the control commands [rad]),
         complex (n_ω, n_y, n_extra), at circular frequencies ``omega`` [rad/s]."""
-        omega = np.asarray(omega, float)
-        eye = np.eye(self.a.shape[0])
-        b, d = self.b[:, self.n_zones :], self.d[:, self.n_zones :]
-        return np.stack([self.c @ np.linalg.solve(1j * w * eye - self.a, b) + d for w in omega])
+        n_z = self.n_zones
+        return transfer_matrix(self.a, self.b[:, n_z:], self.c, self.d[:, n_z:], np.asarray(omega, float))
 
     def poles(self) -> np.ndarray:
         return np.linalg.eigvals(self.a)

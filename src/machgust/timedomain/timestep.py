@@ -14,7 +14,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import matrix_balance
 
 CANDIDATES_S = (0.005, 0.004, 0.0025, 0.002, 0.001)
 """Steps tried for the default, largest first [s] (200 Hz … 1 kHz)."""
@@ -34,22 +33,6 @@ class StepChoice:
     rms_rel_diff: float
 
 
-def modal_frequency_response(ss, omega: np.ndarray) -> np.ndarray:
-    """Return the continuous model's outputs per unit gust at x = 0, complex (n_ω, n_y), zone delays
-    included — :meth:`StateSpaceModel.frequency_response` evaluated through the eigen-decomposition of
-    the balanced A (fast on long grids)."""
-    a_bal, (scale, _) = matrix_balance(ss.a, permute=False, separate=True)
-    lam, v = np.linalg.eig(a_bal)
-    cv = (ss.c * scale[None, :]) @ v
-    n_z = ss.zone_delays_s.size  # the inputs after the zones (control commands) are not the gust's
-    b, d = (ss.b, ss.d) if ss.b.shape[1] == n_z else (ss.b[:, :n_z], ss.d[:, :n_z])
-    wb = np.linalg.solve(v, b / scale[:, None])
-    omega = np.asarray(omega, float)
-    delay = np.exp(-1j * omega[:, None] * ss.zone_delays_s[None, :])  # (n_ω, n_z)
-    drive = delay @ wb.T  # (n_ω, n_x): W B e^{-iωτ}
-    return ((drive / (1j * omega[:, None] - lam[None, :])) @ cv.T) + delay @ d.T
-
-
 def continuous_rms(ss, filter_model, n_freq: int = 20000) -> np.ndarray:
     """Return each output's stationary rms, float (n_y,), of the continuous model ``ss`` driven by the
     continuous shaping filter ``filter_model`` (:class:`machgust.gust.turbulence.FilterModel`): the
@@ -57,7 +40,7 @@ def continuous_rms(ss, filter_model, n_freq: int = 20000) -> np.ndarray:
     pole, beyond which nothing is left of a strictly proper model under a falling spectrum."""
     top = 1e3 * max(float(np.abs(ss.poles()).max()), 1.0)
     omega = np.geomspace(1e-4, top, n_freq)
-    g = np.abs(modal_frequency_response(ss, omega)) ** 2 * filter_model.psd(omega)[:, None]
+    g = np.abs(ss.frequency_response(omega)) ** 2 * filter_model.psd(omega)[:, None]
     return np.sqrt(np.trapezoid(g, omega, axis=0))
 
 
