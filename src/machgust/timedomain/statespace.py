@@ -50,7 +50,7 @@ LAG_OPTIONS = rfa.FitOptions(min_lag_ratio=1.3)
 
 
 #: :func:`transfer_matrix` takes the eigen route when it reproduces the direct solve at a few of the
-#: frequencies within this, relative to each output's largest response there.
+#: frequencies within this, relative to each output's peak.
 EIGEN_FRF_CHECK = 1e-9
 
 
@@ -70,8 +70,8 @@ def transfer_matrix(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray, 
 
     On long grids through the eigen-decomposition of the balanced A, (CV) diag(1/(iω − λ)) (V⁻¹B), a
     few operations per frequency instead of a solve; used only when it reproduces the direct solve at
-    four of the frequencies within :data:`EIGEN_FRF_CHECK` of each output's largest response there,
-    else (and on short grids) the direct solve at every frequency."""
+    four spread frequencies and at each output's peak within :data:`EIGEN_FRF_CHECK` of that output's
+    peak, else (and on short grids) the direct solve at every frequency."""
     from scipy.linalg import matrix_balance
 
     omega = np.asarray(omega, float)
@@ -87,11 +87,13 @@ def transfer_matrix(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray, 
     else:
         drive = (weights @ wb.T) * resolvent  # (n_ω, n_x)
         fast = (drive @ cv.T + weights @ d.T)[:, :, None]
-    pick = np.unique(np.linspace(0, omega.size - 1, 4).astype(int))
+    if not np.all(np.isfinite(fast)):
+        return _direct_transfer(a, b, c, d, omega, weights)
+    mag = np.abs(fast).max(axis=2)  # (n_ω, n_y)
+    pick = np.unique(np.r_[np.linspace(0, omega.size - 1, 4).astype(int), mag.argmax(axis=0)])
     ref = _direct_transfer(a, b, c, d, omega[pick], None if weights is None else weights[pick])
-    scale_y = np.abs(ref).max(axis=(0, 2))
-    err = np.abs(fast[pick] - ref).max(axis=(0, 2))
-    if np.all(np.isfinite(fast)) and np.all(err <= EIGEN_FRF_CHECK * scale_y):
+    peak = np.abs(ref).max(axis=(0, 2))  # each output's peak, where the eigen route puts it
+    if np.all(np.abs(fast[pick] - ref).max(axis=(0, 2)) <= EIGEN_FRF_CHECK * peak):
         return fast
     return _direct_transfer(a, b, c, d, omega, weights)
 
