@@ -64,9 +64,14 @@ class GustPlan:
     h_other_f: dict[int, np.ndarray]  # rfft of the fast impulse response from other input c (filled on use)
 
 
-def _sub_form(form: ModalForm, real: np.ndarray, pair: np.ndarray, with_d: bool) -> ModalForm:
+def _state_rows(form: ModalForm, real: np.ndarray, pair: np.ndarray) -> np.ndarray:
+    """Return the indices in s = [r, Re z, Im z] of the real modes ``real`` and the pairs ``pair`` (masks)."""
     nr, npairs = form.lam_real.size, form.lam_pair.size
-    rows = np.concatenate([np.flatnonzero(real), nr + np.flatnonzero(pair), nr + npairs + np.flatnonzero(pair)])
+    return np.concatenate([np.flatnonzero(real), nr + np.flatnonzero(pair), nr + npairs + np.flatnonzero(pair)])
+
+
+def _sub_form(form: ModalForm, real: np.ndarray, pair: np.ndarray, with_d: bool) -> ModalForm:
+    rows = _state_rows(form, real, pair)
     return replace(form, lam_real=np.ascontiguousarray(form.lam_real[real]), lam_pair=form.lam_pair[pair],
                    b=form.b[rows], c=form.c[:, rows], d=form.d if with_d else np.zeros_like(form.d),
                    w_real=form.w_real[real], w_pair=form.w_pair[pair], v_real=form.v_real[:, real],
@@ -139,9 +144,7 @@ def _make_plan(model: DiscreteModel, max_lags: int) -> GustPlan | None:
     real, pair, lags, nfft = _split(form, model.history, model.c.shape[0], max_lags)
     if not (real.any() or pair.any()):
         return None
-    nr, npairs = form.lam_real.size, form.lam_pair.size
-    fast = np.concatenate([np.flatnonzero(real), nr + np.flatnonzero(pair), nr + npairs + np.flatnonzero(pair)])
-    slow = np.setdiff1d(np.arange(nr + 2 * npairs), fast)
+    fast, slow = _state_rows(form, real, pair), _state_rows(form, ~real, ~pair)
     fast_form = _sub_form(form, real, pair, with_d=True)
     slow_form = _sub_form(form, ~real, ~pair, with_d=False) if slow.size else None
     # The fast modes' response to a unit gust at n = 0 (from rest, zero history), D included.
@@ -171,7 +174,8 @@ def _other_response(plan: GustPlan, model: DiscreteModel, c: int) -> np.ndarray:
 
 
 def simulate_gust_record(model: DiscreteModel, w: np.ndarray, x0: np.ndarray, w_history: np.ndarray | None = None,
-                  other: np.ndarray | None = None, max_lags: int = MAX_IMPULSE_LAGS) -> tuple[np.ndarray, np.ndarray]:
+                         other: np.ndarray | None = None,
+                         max_lags: int = MAX_IMPULSE_LAGS) -> tuple[np.ndarray, np.ndarray]:
     """Return (y (n, n_y), x[n]) of ``model`` from state ``x0`` on the gust record ``w`` (n,) with the
     ``history`` samples ``w_history`` before it (zeros if None) and the other inputs ``other``
     (n, n_other; zeros if None): :func:`~machgust.timedomain.discrete.simulate_modal` on
@@ -253,7 +257,7 @@ def _run(model: DiscreteModel, plan: GustPlan, w: np.ndarray, x0: np.ndarray, hi
     y[:nf] += free
     # The fast modes' end state: the recursion over the last lags steps from rest.
     s_fast = np.zeros(plan.fast.size)
-    tail_hist = np.concatenate([hist, w])[n - lags : n - lags + zl]
+    tail_hist = wp[n - 1 : n - 1 + zl]  # the zl samples before w[n − lags]
     tail_other = None if oth is None else oth[n - lags :]
     modal_outputs(plan.fast_form, model.with_other(model.zone_inputs(w[n - lags :], tail_hist), tail_other), s_fast)
     s_end = np.empty(s0.size)
