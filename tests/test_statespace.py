@@ -637,3 +637,16 @@ def test_cosim_block_with_controls_is_the_free_model_given_its_rigid_motion(sst_
         assert np.all(err < 1e-7), dict(zip(shared, err, strict=True))
         lift, m_hdd = np.array(lift), np.array(m_hdd)
         assert np.all(np.abs(lift - m_hdd).max(axis=0) < 1e-7 * np.abs(m_hdd).max(axis=0)), (col_free, lift, m_hdd)
+
+
+def test_time_model_at_another_step_discretises_the_continuous_model_built_before(seed_scenario):
+    from machgust.timedomain.model import build_time_model
+
+    a = build_time_model(seed_scenario, dt_s=0.004)
+    b = build_time_model(seed_scenario, dt_s=0.002)
+    assert b.continuous is a.continuous and b.dt_s == b.discrete.dt_s == 0.002 and a.discrete.dt_s == 0.004
+    assert build_time_model(seed_scenario, dt_s=0.004) is a
+    fresh = build_time_model(seed_scenario, dt_s=0.002, reuse=False)  # the same bits, built afresh
+    assert fresh.continuous is not a.continuous
+    for name in ("a", "b", "c", "d", "zone_delay_samples"):
+        assert np.array_equal(getattr(fresh.discrete, name), getattr(b.discrete, name)), name

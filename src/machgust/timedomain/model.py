@@ -7,13 +7,17 @@ Roger's form (or minimum-state) so that the equations of motion become a linear 
 
 from __future__ import annotations
 
+import copyreg
 import hashlib
+import io
 import logging
 import math
 import pickle
 import threading
 import time
+import types
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -60,10 +64,11 @@ class TimeModel:
     b_ref_m: float = 1.0
 
 
-#: Time models built in this process, by the content of the scenario and the options (the last few):
-#: the commands of one script or session on the same scenario build it once.
+#: Time models built in this process, by the content of the scenario and the options (the last few), and
+#: their continuous parts (the last few): the commands of one script or session on the same scenario
+#: build it once, and once more only to discretise it at another step.
 MEMO_SIZE = 4
-_memo: OrderedDict[str, tuple[TimeModel, list[logging.LogRecord]]] = OrderedDict()
+_memo: OrderedDict[str, tuple[Any, list[logging.LogRecord]]] = OrderedDict()
 _memo_lock = threading.Lock()
 
 
@@ -84,16 +89,37 @@ def build_time_model(scenario: Scenario, *, dt_s: float | None = 0.005, method: 
     ``dt_s`` None: the step is chosen from the scenario's band (:func:`machgust.timedomain.timestep.choose_dt`).
     ``gust_fit``: how the gust columns are carried (:data:`~machgust.timedomain.statespace.GUST_FITS`).
     ``reuse``: return the model this process last built from an equal scenario with the same options and
-    the same BLAS thread counts (the build is deterministic for those; its warnings are logged again),
-    else build it afresh."""
+    the same BLAS thread counts (the build is deterministic for those; its warnings are logged again), and
+    at another step discretise the continuous model it last built with those options; else build afresh."""
+    fit_opts = (method, n_lags, n_zones, zone_split, gust_fit)
+    return _memoized(_memo_key(scenario, (dt_s, *fit_opts)) if reuse else None, lambda: _discretised(
+        scenario, dt_s, _memoized(_memo_key(scenario, fit_opts) if reuse else None,
+                                  lambda: _build_continuous(scenario, *fit_opts))))
+
+
+class _KeyPickler(pickle.Pickler):
+    """Pickles a scenario for its memo key: its read-only tables (``Scenario.extra``) as plain dicts."""
+
+    dispatch_table = copyreg.dispatch_table.copy()
+    dispatch_table[types.MappingProxyType] = lambda m: (dict, (dict(m),))
+
+
+def _memo_key(scenario: Scenario, opts: tuple) -> str | None:
+    """Return the memo key of a build from ``scenario`` with ``opts`` (None if the scenario does not pickle)."""
     from machgust.timedomain._blas import _openblas_handles
 
-    opts = (dt_s, method, n_lags, n_zones, zone_split, gust_fit)
     try:
         threads = tuple(int(get()) for _, get in _openblas_handles())  # the build's last bits depend on them
-        key = hashlib.sha256(pickle.dumps((scenario, opts, threads), protocol=5)).hexdigest() if reuse else None
+        buf = io.BytesIO()
+        _KeyPickler(buf, protocol=5).dump((scenario, opts, threads))
+        return hashlib.sha256(buf.getvalue()).hexdigest()
     except (pickle.PicklingError, TypeError, AttributeError):
-        key = None
+        return None
+
+
+def _memoized(key: str | None, build: Callable[[], Any]) -> Any:
+    """Return the value kept under ``key`` (its build's warnings logged again), else ``build()``, kept
+    under ``key`` with the warnings it logged (the last :data:`MEMO_SIZE` of each kind); None: build."""
     if key is not None:
         with _memo_lock:
             hit = _memo.get(key)
@@ -107,25 +133,37 @@ def build_time_model(scenario: Scenario, *, dt_s: float | None = 0.005, method: 
     root = logging.getLogger("machgust")
     root.addHandler(capture)
     try:
-        tm = _build_time_model(scenario, *opts)
+        value = build()
     finally:
         root.removeHandler(capture)
     if key is not None:
         with _memo_lock:
-            _memo[key] = (tm, capture.records)
-            while len(_memo) > MEMO_SIZE:
-                _memo.popitem(last=False)
-    return tm
+            _memo[key] = (value, capture.records)
+            kind = type(value)
+            while sum(type(v) is kind for v, _ in _memo.values()) > MEMO_SIZE:
+                del _memo[next(k for k, (v, _) in _memo.items() if type(v) is kind)]
+    return value
 
 
-def _build_time_model(scenario: Scenario, dt_s: float | None, method: str, n_lags: int, n_zones: int | None,
-                      zone_split: str, gust_fit: str) -> TimeModel:
+@dataclass(frozen=True)
+class _Continuous:
+    """The part of a time model that does not depend on the step."""
+
+    model: StateSpaceModel
+    turbulence: TurbulenceSpec
+    gaf_top_hz: float
+    method: str
+    b_ref_m: float
+
+
+def _build_continuous(scenario: Scenario, method: str, n_lags: int, n_zones: int | None, zone_split: str,
+                      gust_fit: str) -> _Continuous:
     from machgust.aero.coefficients import aero_from_scenario
     from machgust.aero.gaf import default_k, warn_box_band
     from machgust.aero.table import GustZones, aero_table, default_zone_count
     from machgust.response.stability import require_statically_stable, static_stability
     from machgust.structure.modes import NO_STRUCTURE_HINT, scenario_modal_model
-    from machgust.timedomain.statespace import build_state_space, discretize
+    from machgust.timedomain.statespace import build_state_space
 
     if scenario.structure is None:
         raise InputError(f"{scenario.source}: no [structure] section; the state-space model needs modes: "
@@ -155,17 +193,23 @@ def _build_time_model(scenario: Scenario, dt_s: float | None, method: str, n_lag
         raise ModelError(f"state space: the fitted model is unstable (pole {worst.real:.3g}{worst.imag:+.3g}i 1/s, "
                          f"{abs(worst.imag) / (2 * math.pi):.3g} Hz) although the aeroelastic roots are checked "
                          f"stable by `machgust psd`; try --lags with one more or one fewer than {n_lags}, or {others}")
-    turb = scenario_turbulence(scenario)
     top_hz = float(k[-1]) * fl.velocity_mps / (2 * math.pi * ref.b_ref_m)
+    return _Continuous(ss, scenario_turbulence(scenario), top_hz, method, ref.b_ref_m)
+
+
+def _discretised(scenario: Scenario, dt_s: float | None, cont: _Continuous) -> TimeModel:
+    from machgust.timedomain.statespace import discretize
+
+    turb, ss = cont.turbulence, cont.model
     reason = "given (--dt-s)"
     if dt_s is None:
         from machgust.gust.turbulence import turbulence_filter
         from machgust.timedomain.timestep import choose_dt
 
         kind = "dryden" if turb.spectrum == "dryden" else "von_karman"
-        choice = choose_dt(ss, turbulence_filter(kind, turb.sigma_w_mps, turb.scale_m, fl.velocity_mps))
+        choice = choose_dt(ss, turbulence_filter(kind, turb.sigma_w_mps, turb.scale_m, scenario.flight.velocity_mps))
         dt_s, reason = choice.dt_s, choice.reason
-    return TimeModel(ss, discretize(ss, dt_s), turb, float(dt_s), top_hz, reason, method, ref.b_ref_m)
+    return TimeModel(ss, discretize(ss, dt_s), turb, float(dt_s), cont.gaf_top_hz, reason, cont.method, cont.b_ref_m)
 
 
 def compare_fits(table: AeroTable, roger_lags: int = 4) -> dict[str, Any]:
