@@ -13,7 +13,7 @@ from scipy.special import j0
 from helpers import Panel, delta, rectangle, steady
 from machgust.aero import coefficients as aero
 from machgust.aero import machbox, theory
-from machgust.aero.geometry import DIAPHRAGM, WAKE, WING, build_grid
+from machgust.aero.geometry import DIAPHRAGM, IDLE, WAKE, WING, build_grid
 from machgust.errors import InputError, ModelError, ScenarioError
 
 # --- influence coefficients ------------------------------------------------------------------
@@ -258,6 +258,30 @@ def test_transform_march_equals_direct_summation():
     fast = machbox.solve(grid, w, 0.4, 2.0)
     slow = machbox.solve(grid, w, 0.4, 2.0, method="direct")
     assert_allclose(fast.dphi, slow.dphi, rtol=0, atol=1e-13 * np.abs(slow.dphi).max())
+
+
+def test_march_of_a_tail_alone_starts_at_its_first_row_and_equals_direct_summation():
+    # Solved alone, the tail's rows ahead of its leading edge hold nothing: the transform march skips
+    # them, the direct sums (the reference) run over every row of the wing-and-tail grid.
+    grid = build_grid(wing_and_tail(), 2.5, chordwise_boxes=24)
+    types = grid.box_types([1])
+    assert np.all(types[: grid.n_rows // 2] == IDLE)  # the first half of the grid is idle for the tail
+    xc, yc = grid.centres()
+    w = aero.rigid_upwash(2.0, 4.0)(xc, yc, 0.4 / 2.0)
+    fast = machbox.solve(grid, w, 0.4, 2.0, panels=[1])
+    slow = machbox.solve(grid, w, 0.4, 2.0, panels=[1], method="direct")
+    assert np.abs(slow.dphi).max() > 0.0
+    assert_allclose(fast.dphi, slow.dphi, rtol=0, atol=1e-13 * np.abs(slow.dphi).max())
+    assert_allclose(fast.edges.dphi, slow.edges.dphi, rtol=0, atol=1e-13 * np.abs(slow.edges.dphi).max())
+
+
+def test_influence_coefficients_are_kept_read_only_and_forgotten_on_request():
+    machbox.clear_coefficient_cache()
+    a = machbox.influence_coefficients(20, 20, 0.3, 2.0)
+    assert machbox.influence_coefficients(20, 20, 0.3, 2.0) is a and not a.flags.writeable
+    machbox.clear_coefficient_cache()
+    b = machbox.influence_coefficients(20, 20, 0.3, 2.0)
+    assert b is not a and np.array_equal(a, b)
 
 
 def test_box_forces_add_up_to_the_integrated_lift():

@@ -19,6 +19,8 @@ earlier row with its coefficient row is done in Fourier space, so a row costs O(
 from __future__ import annotations
 
 import math
+import threading
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -27,7 +29,7 @@ from numpy.polynomial.legendre import leggauss
 from scipy import fft as sfft
 from scipy.special import gammaln, j0, jv
 
-from machgust.aero.geometry import DIAPHRAGM, WAKE, WING, BoxGrid
+from machgust.aero.geometry import DIAPHRAGM, IDLE, WAKE, WING, BoxGrid
 from machgust.errors import InputError
 
 _N_X = 16  # Gauss points per box in the streamwise integral (cosine-mapped; see below)
@@ -71,7 +73,42 @@ def _bessel_terms(z_max: float, tol: float = 1e-17) -> int:
     return n + 1
 
 
+COEFFICIENT_CACHE_BYTES = 256 * 2**20
+"""Most memory [bytes] the influence coefficients kept for reuse take (least recently used go first)."""
+_coefficient_cache: OrderedDict[tuple[int, int, float, float], np.ndarray] = OrderedDict()
+_coefficient_lock = threading.Lock()
+
+
+def clear_coefficient_cache() -> None:
+    """Forget the influence coefficients kept for reuse (timings then include computing them)."""
+    with _coefficient_lock:
+        _coefficient_cache.clear()
+
+
 def influence_coefficients(n_rows: int, n_span: int, kbar: float, mach: float) -> np.ndarray:
+    """Return the influence coefficients C(i, j), complex (n_rows, n_span), read-only.
+
+    The same grid and reduced frequency recur within a process (a study with and without
+    interference, the grids of a convergence check, the stages of a run), so the last arrays are
+    kept up to :data:`COEFFICIENT_CACHE_BYTES` and returned again for equal arguments.
+    """
+    key = (int(n_rows), int(n_span), float(kbar), float(mach))
+    with _coefficient_lock:
+        hit = _coefficient_cache.get(key)
+        if hit is not None:
+            _coefficient_cache.move_to_end(key)
+            return hit
+    c = _influence_coefficients(*key)
+    c.setflags(write=False)
+    with _coefficient_lock:
+        _coefficient_cache[key] = c
+        total = sum(v.nbytes for v in _coefficient_cache.values())
+        while total > COEFFICIENT_CACHE_BYTES and len(_coefficient_cache) > 1:
+            total -= _coefficient_cache.popitem(last=False)[1].nbytes
+    return c
+
+
+def _influence_coefficients(n_rows: int, n_span: int, kbar: float, mach: float) -> np.ndarray:
     """Return the oscillatory influence coefficients C(i, j), complex (n_rows, n_span).
 
     C(i, j) = (1/π) ∬ exp(−i·k̄M²X) cos(k̄M·√(X² − Y²)) / √(X² − Y²) dX dY over box (i, j) ∩ Mach
@@ -437,14 +474,20 @@ def _march(
     mix_psi = np.zeros((n_cols, n_up), complex)  # ΔΦ of a wake beside a run that goes on, at its edge
     mix_x = np.full(n_cols, np.nan)
     toeplitz = [_mirrored_toeplitz(c, n_cols) for c in C] if direct else None
-    for m in range(n_rows):
-        if m > 0 and toeplitz is not None:
-            s_prev = np.concatenate([np.einsum("inu,iuc->nc", t[m:0:-1], strength[:m, :, i * n_per:(i + 1) * n_per])
+    # Rows ahead of the first box that is not idle or holds lifting area (a leading-edge box whose
+    # centre is ahead of the edge) hold no strength (a tail solved alone: most of the grid): the
+    # march starts there and its sums leave them out (the direct sums, the reference, keep them).
+    live_rows = np.flatnonzero(((types != IDLE) | (frac > 0.0)).any(axis=1))
+    m0 = 0 if direct else int(live_rows[0]) if live_rows.size else n_rows
+    for m in range(m0, n_rows):
+        if m > m0 and toeplitz is not None:
+            s_prev = np.concatenate([np.einsum("inu,iuc->nc", t[m - m0:0:-1],
+                                               strength[m0:m, :, i * n_per:(i + 1) * n_per])
                                      for i, t in enumerate(toeplitz)], axis=1)
-        elif m > 0:
-            # Σ_{ν<m} C(m − ν, ·) ⊛ s(ν, ·), all at once in the transformed domain, every k at once.
-            k_m = kf_rev[:, :, n_rows - 1 - m : n_rows - 1]
-            acc = np.matmul(k_m[:, :, None, :], wf[:, :, :m, :])[:, :, 0, :].reshape(n_fft, n_up)
+        elif m > m0:
+            # Σ_{m0≤ν<m} C(m − ν, ·) ⊛ s(ν, ·), all at once in the transformed domain, every k at once.
+            k_m = kf_rev[:, :, n_rows - 1 - m + m0 : n_rows - 1]
+            acc = np.matmul(k_m[:, :, None, :], wf[:, :, m0:m, :])[:, :, 0, :].reshape(n_fft, n_up)
             s_prev = sfft.idct(acc, type=2, axis=0)[:n_cols]
         else:
             s_prev = np.zeros((n_cols, n_up), complex)

@@ -17,14 +17,16 @@ import numpy as np
 
 from machgust.aero.coefficients import build_aero, rigid_upwash
 from machgust.aero.geometry import build_grid
-from machgust.aero.machbox import influence_coefficients, solve
+from machgust.aero.machbox import clear_coefficient_cache, influence_coefficients, solve
 
 
 def median_seconds(fn: Callable[[], Any], repeats: int) -> float:
-    """Return the median wall time [s] of ``repeats`` calls of ``fn`` (after one warm-up call)."""
+    """Return the median wall time [s] of ``repeats`` calls of ``fn`` (after one warm-up call), each
+    from cold: the influence coefficients kept from an earlier call are forgotten before it."""
     fn()
     times = []
     for _ in range(repeats):
+        clear_coefficient_cache()
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
