@@ -86,6 +86,21 @@ def test_sst_record_with_commands_matches_the_modal_path_and_keeps_its_bits_unde
     assert np.abs(x - x_m).max() < 1e-8 * np.abs(x_m).max()
 
 
+def test_modal_path_keeps_its_end_state_bits_under_any_thread_count(sst_time_model):
+    from threadpoolctl import threadpool_limits
+
+    dm = sst_time_model.discrete
+    rng = np.random.default_rng(12)
+    u = dm.with_other(dm.zone_inputs(rng.standard_normal(3000)), 0.01 * rng.standard_normal((3000, dm.n_other)))
+    x0 = 1e-3 * rng.standard_normal(dm.n_states)
+    runs = []
+    for threads in (1, 2):
+        with threadpool_limits(threads):
+            runs.append(simulate_modal(dm, u, x0))
+    assert np.abs(runs[0][1]).max() > 0.0
+    assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
+
+
 def test_a_model_without_fast_modes_falls_back():
     dm = _small_model()
     slow = DiscreteModel(**{**{f: getattr(dm, f) for f in dm.__dataclass_fields__}, "a": 1.0001 * np.eye(8)})

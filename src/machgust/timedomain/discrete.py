@@ -287,13 +287,16 @@ def simulate_modal(model: DiscreteModel, u: np.ndarray, x0: np.ndarray) -> tuple
     coordinates (:func:`modal_form`): about four times fewer operations per step; long turbulence records
     take :func:`machgust.timedomain.gust_batch.simulate_gust_record`, which uses it for short ones.
     Differs from the dense recursion by rounding only (~cond(V)·ε); falls back to :func:`simulate_lti`
-    when the modal form or the compiled loop is unavailable. Deterministic."""
+    when the modal form or the compiled loop is unavailable. Deterministic, the same bits at any BLAS
+    thread count (the changes of coordinates run on one thread)."""
+    from machgust.timedomain._blas import single_blas_thread
     from machgust.timedomain._native import modal_outputs
 
     form = modal_form(model)
     if form is not None:
-        s = form.to_modal(np.asarray(x0, float))
-        y = modal_outputs(form, np.asarray(u, float), s)
-        if y is not None:
-            return y, form.to_physical(s)
+        with single_blas_thread():
+            s = form.to_modal(np.asarray(x0, float))
+            y = modal_outputs(form, np.asarray(u, float), s)
+            if y is not None:
+                return y, form.to_physical(s)
     return simulate_lti(model.a, model.b, model.c, model.d, u, x0)
