@@ -68,7 +68,9 @@ class TimeModel:
 #: their continuous parts (the last few): the commands of one script or session on the same scenario
 #: build it once, and once more only to discretise it at another step.
 MEMO_SIZE = 4
-_memo: OrderedDict[str, tuple[Any, list[logging.LogRecord]]] = OrderedDict()
+_Memo = OrderedDict[str, tuple[Any, list[logging.LogRecord]]]
+_memo: _Memo = OrderedDict()  # whole time models
+_continuous_memo: _Memo = OrderedDict()  # their continuous parts
 _memo_lock = threading.Lock()
 
 
@@ -92,9 +94,13 @@ def build_time_model(scenario: Scenario, *, dt_s: float | None = 0.005, method: 
     the same BLAS thread counts (the build is deterministic for those; its warnings are logged again), and
     at another step discretise the continuous model it last built with those options; else build afresh."""
     fit_opts = (method, n_lags, n_zones, zone_split, gust_fit)
-    return _memoized(_memo_key(scenario, (dt_s, *fit_opts)) if reuse else None, lambda: _discretised(
-        scenario, dt_s, _memoized(_memo_key(scenario, fit_opts) if reuse else None,
-                                  lambda: _build_continuous(scenario, *fit_opts))))
+
+    def discretised() -> TimeModel:
+        cont = _memoized(_continuous_memo, _memo_key(scenario, fit_opts) if reuse else None,
+                         lambda: _build_continuous(scenario, *fit_opts))
+        return _discretised(scenario, dt_s, cont)
+
+    return _memoized(_memo, _memo_key(scenario, (dt_s, *fit_opts)) if reuse else None, discretised)
 
 
 class _KeyPickler(pickle.Pickler):
@@ -117,14 +123,14 @@ def _memo_key(scenario: Scenario, opts: tuple) -> str | None:
         return None
 
 
-def _memoized(key: str | None, build: Callable[[], Any]) -> Any:
-    """Return the value kept under ``key`` (its build's warnings logged again), else ``build()``, kept
-    under ``key`` with the warnings it logged (the last :data:`MEMO_SIZE` of each kind); None: build."""
+def _memoized(memo: _Memo, key: str | None, build: Callable[[], Any]) -> Any:
+    """Return the value ``memo`` keeps under ``key`` (its build's warnings logged again), else ``build()``,
+    kept there with the warnings it logged (the last :data:`MEMO_SIZE`); ``key`` None: just build."""
     if key is not None:
         with _memo_lock:
-            hit = _memo.get(key)
+            hit = memo.get(key)
             if hit is not None:
-                _memo.move_to_end(key)
+                memo.move_to_end(key)
         if hit is not None:
             for record in hit[1]:
                 logging.getLogger(record.name).handle(record)
@@ -138,10 +144,9 @@ def _memoized(key: str | None, build: Callable[[], Any]) -> Any:
         root.removeHandler(capture)
     if key is not None:
         with _memo_lock:
-            _memo[key] = (value, capture.records)
-            kind = type(value)
-            while sum(type(v) is kind for v, _ in _memo.values()) > MEMO_SIZE:
-                del _memo[next(k for k, (v, _) in _memo.items() if type(v) is kind)]
+            memo[key] = (value, capture.records)
+            while len(memo) > MEMO_SIZE:
+                memo.popitem(last=False)
     return value
 
 
